@@ -1,0 +1,620 @@
+//! The finished LDBA: explicit states and edges, rejecting sink, SCC facts, and stepping.
+//!
+//! [`translate`] runs the construction of [`crate::ldba`] and then cleans the result up:
+//! - states that cannot reach an accepting cycle are merged into one rejecting **sink**, the
+//!   target of every assignment no other edge takes;
+//! - bisimilar states are merged (same labels to the same classes with the same marks), which
+//!   preserves the language and limit-determinism;
+//! - states are numbered breadth-first from the initial state, the sink last;
+//! - edge labels get small Boolean formulae ([`crate::minimize`]).
+
+use std::collections::VecDeque;
+
+use proto::{BoolFormula, Ltl, ParseError, Proposition};
+use rustc_hash::FxHashMap;
+
+use crate::bdd::{Bdd, FALSE, Node, TRUE};
+use crate::constraints::{Constraint, care_set};
+use crate::formula::Arena;
+use crate::graph::tarjan;
+use crate::ldba::{Limits, Raw, StateKey, TranslateError, Translator};
+use crate::minimize::minimize;
+
+/// Options of one translation.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// What the environment can produce.
+    pub constraints: Vec<Constraint>,
+    pub limits: Limits,
+}
+
+impl Options {
+    /// At most one of the formula's propositions true at once.
+    pub fn exclusive() -> Self {
+        Options {
+            constraints: vec![Constraint::Exclusive(Vec::new())],
+            ..Options::default()
+        }
+    }
+}
+
+/// Everything that can go wrong between a formula text and an automaton.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{0}")]
+    Parse(#[from] ParseError),
+    #[error("translation failed: {0}")]
+    Translate(#[from] TranslateError),
+    #[error("invalid alphabet constraint: {0}")]
+    Constraint(String),
+}
+
+/// Which part of the automaton a state belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Component {
+    /// The deterministic af-part, before any ε-jump.
+    Initial,
+    /// The deterministic part that checks a guess (or the whole automaton, for the portfolio).
+    Accepting,
+    /// The rejecting sink.
+    Sink,
+}
+
+/// A letter-edge. Within the alphabet, the labels of a state's edges partition it.
+#[derive(Clone, Debug)]
+pub struct Edge {
+    pub to: usize,
+    /// The assignments that take this edge, as a BDD over [`Ldba::atoms`].
+    pub label: Node,
+    /// The same set as a small formula (impossible assignments as don't-cares).
+    pub formula: BoolFormula,
+    /// Whether the edge carries the Büchi mark.
+    pub accepting: bool,
+}
+
+#[derive(Clone, Debug)]
+pub struct State {
+    pub edges: Vec<Edge>,
+    /// ε-jump targets.
+    pub epsilon: Vec<usize>,
+    pub component: Component,
+    /// What the state still has to satisfy, for people.
+    pub description: String,
+    /// Index of the state's strongly connected component (letters and ε).
+    pub scc: usize,
+    /// Whether the state's SCC contains an accepting edge (so it is on an accepting cycle).
+    pub accepting_scc: bool,
+}
+
+/// The outcome of reading one assignment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Step {
+    pub next: usize,
+    /// Whether the transition carries the Büchi mark.
+    pub accepting: bool,
+    /// Whether the transition enters the rejecting sink.
+    pub sink: bool,
+}
+
+/// An assignment outside the declared alphabet.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the assignment violates the automaton's alphabet constraints")]
+pub struct OutsideAlphabet;
+
+/// A limit-deterministic Büchi automaton with transition-based acceptance.
+#[derive(Clone)]
+pub struct Ldba {
+    /// The formula as given.
+    pub formula: String,
+    /// The propositions, indexed by atom number (HOA's AP list).
+    pub atoms: Vec<Proposition>,
+    pub initial: usize,
+    pub states: Vec<State>,
+    /// The rejecting sink, numbered last, if any assignment leads there.
+    pub sink: Option<usize>,
+    /// A finite specification: one accepting SCC, a single bottom state. Episodes end at the
+    /// first accepting transition.
+    pub finite: bool,
+    /// The constraints the automaton was built under.
+    pub constraints: Vec<Constraint>,
+    /// Whether the portfolio produced it without any ε-jump.
+    pub deterministic: bool,
+    pub(crate) bdd: Bdd,
+    /// The allowed assignments.
+    pub(crate) care: Node,
+}
+
+impl Ldba {
+    pub fn num_states(&self) -> usize {
+        self.states.len()
+    }
+
+    /// States excluding the rejecting sink: the count Owl and Rabinizer print, since their
+    /// automata leave the sink implicit.
+    pub fn num_live_states(&self) -> usize {
+        self.states.len() - usize::from(self.sink.is_some())
+    }
+
+    /// Letter-edges excluding those into the sink.
+    pub fn num_live_edges(&self) -> usize {
+        self.states
+            .iter()
+            .flat_map(|s| s.edges.iter())
+            .filter(|e| Some(e.to) != self.sink)
+            .count()
+    }
+
+    pub fn num_epsilon(&self) -> usize {
+        self.states.iter().map(|s| s.epsilon.len()).sum()
+    }
+
+    /// The atom number of a proposition.
+    pub fn atom_index(&self, p: &Proposition) -> Option<usize> {
+        self.atoms.iter().position(|a| a == p)
+    }
+
+    /// Whether an assignment (truth of each atom) is one the environment can produce.
+    pub fn allowed(&self, truth: &[bool]) -> bool {
+        self.bdd.eval(self.care, |v| {
+            truth.get(v as usize).copied().unwrap_or(false)
+        })
+    }
+
+    /// Whether an edge's label holds under an assignment.
+    pub fn label_holds(&self, edge: &Edge, truth: &[bool]) -> bool {
+        self.bdd.eval(edge.label, |v| {
+            truth.get(v as usize).copied().unwrap_or(false)
+        })
+    }
+
+    /// Reads one assignment in state `q`: `truth[i]` says whether atom `i` holds.
+    pub fn step(&self, q: usize, truth: &[bool]) -> Result<Step, OutsideAlphabet> {
+        if !self.allowed(truth) {
+            return Err(OutsideAlphabet);
+        }
+        for e in &self.states[q].edges {
+            if self.label_holds(e, truth) {
+                return Ok(Step {
+                    next: e.to,
+                    accepting: e.accepting,
+                    sink: Some(e.to) == self.sink,
+                });
+            }
+        }
+        // Unreachable: within the alphabet a state's labels partition the assignments.
+        Err(OutsideAlphabet)
+    }
+
+    /// Reads an assignment given as the set of true propositions; unknown ones are ignored.
+    pub fn step_props<'a>(
+        &self,
+        q: usize,
+        true_props: impl IntoIterator<Item = &'a Proposition>,
+    ) -> Result<Step, OutsideAlphabet> {
+        let mut truth = vec![false; self.atoms.len()];
+        for p in true_props {
+            if let Some(i) = self.atom_index(p) {
+                truth[i] = true;
+            }
+        }
+        self.step(q, &truth)
+    }
+
+    /// The ε-jumps available in state `q`.
+    pub fn epsilon(&self, q: usize) -> &[usize] {
+        &self.states[q].epsilon
+    }
+
+    /// Whether `q` is the rejecting sink.
+    pub fn is_sink(&self, q: usize) -> bool {
+        Some(q) == self.sink
+    }
+
+    /// The set of assignments of an edge label, restricted to the alphabet, as a BDD node of
+    /// this automaton's manager (for exactness checks).
+    pub fn allowed_label(&mut self, label: Node) -> Node {
+        self.bdd.and(label, self.care)
+    }
+
+    /// The BDD manager holding the labels.
+    pub fn bdd(&mut self) -> &mut Bdd {
+        &mut self.bdd
+    }
+
+    /// The allowed assignments, as a BDD node.
+    pub fn care(&self) -> Node {
+        self.care
+    }
+
+    /// A small formula for an arbitrary set of assignments (BDD over the atoms).
+    pub fn formula_of(&mut self, set: Node) -> BoolFormula {
+        minimize(&mut self.bdd, set, self.care, &self.atoms)
+    }
+}
+
+/// Translates an LTL formula in Spot syntax.
+pub fn translate(formula: &str, options: &Options) -> Result<Ldba, Error> {
+    let ltl = proto::parse_ltl(formula)?;
+    translate_ltl(&ltl, formula, options)
+}
+
+/// Translates a parsed formula; `text` is kept as the automaton's name.
+pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, Error> {
+    let mut arena = Arena::new();
+    let phi = arena.from_ltl(ltl, false);
+    let mut tr = Translator::new(arena, options.limits);
+    let care =
+        care_set(&mut tr.bdd, &tr.arena.atoms, &options.constraints).map_err(Error::Constraint)?;
+    tr.care = care;
+    let raw = tr.build(phi)?;
+    Ok(finish(&mut tr, raw, text, options))
+}
+
+/// Dead-state removal, sink, bisimulation quotient, numbering and labelling.
+fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba {
+    let n = raw.states.len();
+    let live = live_states(&raw);
+    let care = tr.care;
+
+    // Letter edges among live states (merged by target and mark), plus the sink's share.
+    let mut edges: Vec<Vec<(usize, bool, Node)>> = vec![Vec::new(); n];
+    let mut sink_label: Vec<Node> = vec![FALSE; n];
+    for i in 0..n {
+        if !live[i] {
+            continue;
+        }
+        let mut covered = FALSE;
+        for e in &raw.edges[i] {
+            if !live[e.to] {
+                continue;
+            }
+            covered = tr.bdd.or(covered, e.label);
+            if let Some(slot) = edges[i]
+                .iter_mut()
+                .find(|(t, a, _)| *t == e.to && *a == e.accepting)
+            {
+                slot.2 = tr.bdd.or(slot.2, e.label);
+            } else {
+                edges[i].push((e.to, e.accepting, e.label));
+            }
+        }
+        sink_label[i] = tr.bdd.diff(care, covered);
+    }
+    let epsilon: Vec<Vec<usize>> = (0..n)
+        .map(|i| {
+            if live[i] {
+                raw.epsilon[i]
+                    .iter()
+                    .copied()
+                    .filter(|&t| live[t])
+                    .collect()
+            } else {
+                Vec::new()
+            }
+        })
+        .collect();
+
+    // Bisimulation quotient over live states; block `SINK` stands for the sink.
+    const SINK: usize = usize::MAX;
+    let live_ids: Vec<usize> = (0..n).filter(|&i| live[i]).collect();
+    let mut block: Vec<usize> = vec![SINK; n];
+    for &i in &live_ids {
+        block[i] = 0;
+    }
+    let mut nblocks = 1;
+    // A state's signature: (block of target, mark, label) per edge, and ε-target blocks.
+    type Signature = (Vec<(usize, bool, Node)>, Vec<usize>);
+    loop {
+        let mut sigs: FxHashMap<Signature, usize> = FxHashMap::default();
+        let mut next = vec![SINK; n];
+        for &i in &live_ids {
+            let mut sig: Vec<(usize, bool, Node)> = Vec::new();
+            for &(t, a, l) in &edges[i] {
+                let b = block[t];
+                if let Some(slot) = sig.iter_mut().find(|(bb, aa, _)| *bb == b && *aa == a) {
+                    slot.2 = tr.bdd.or(slot.2, l);
+                } else {
+                    sig.push((b, a, l));
+                }
+            }
+            if sink_label[i] != FALSE {
+                sig.push((SINK, false, sink_label[i]));
+            }
+            sig.sort_unstable();
+            let mut eps: Vec<usize> = epsilon[i].iter().map(|&t| block[t]).collect();
+            eps.sort_unstable();
+            eps.dedup();
+            // Keep the old block in the signature so blocks only ever split.
+            sig.push((block[i], true, TRUE));
+            let len = sigs.len();
+            next[i] = *sigs.entry((sig, eps)).or_insert(len);
+        }
+        let count = sigs.len();
+        block = next;
+        if count == nblocks {
+            break;
+        }
+        nblocks = count;
+    }
+
+    // Number blocks breadth-first from the initial state; the sink goes last.
+    let mut rep: Vec<usize> = vec![usize::MAX; nblocks];
+    for &i in &live_ids {
+        if rep[block[i]] == usize::MAX {
+            rep[block[i]] = i;
+        }
+    }
+    let mut order: Vec<usize> = Vec::new();
+    let mut id_of_block: Vec<usize> = vec![usize::MAX; nblocks];
+    let mut queue = VecDeque::new();
+    if live[raw.initial] {
+        let b = block[raw.initial];
+        id_of_block[b] = 0;
+        order.push(b);
+        queue.push_back(b);
+    }
+    while let Some(b) = queue.pop_front() {
+        let r = rep[b];
+        let mut succ: Vec<usize> = epsilon[r].iter().map(|&t| block[t]).collect();
+        let mut letter: Vec<(usize, Node)> =
+            edges[r].iter().map(|&(t, _, l)| (block[t], l)).collect();
+        letter.sort_by_key(|&(t, l)| (l, t));
+        succ.extend(letter.into_iter().map(|(t, _)| t));
+        for nb in succ {
+            if id_of_block[nb] == usize::MAX {
+                id_of_block[nb] = order.len();
+                order.push(nb);
+                queue.push_back(nb);
+            }
+        }
+    }
+    let needs_sink = !live[raw.initial] || order.iter().any(|&b| sink_label[rep[b]] != FALSE);
+    let sink = needs_sink.then_some(order.len());
+    let total = order.len() + usize::from(needs_sink);
+
+    let mut states: Vec<State> = Vec::with_capacity(total);
+    for &b in &order {
+        let r = rep[b];
+        let mut merged: Vec<(usize, bool, Node)> = Vec::new();
+        for &(t, a, l) in &edges[r] {
+            let id = id_of_block[block[t]];
+            if let Some(slot) = merged.iter_mut().find(|(tt, aa, _)| *tt == id && *aa == a) {
+                slot.2 = tr.bdd.or(slot.2, l);
+            } else {
+                merged.push((id, a, l));
+            }
+        }
+        if let Some(s) = sink
+            && sink_label[r] != FALSE
+        {
+            merged.push((s, false, sink_label[r]));
+        }
+        merged.sort_by_key(|&(t, a, _)| (t, a));
+        let state_edges = merged
+            .into_iter()
+            .map(|(to, accepting, label)| Edge {
+                to,
+                label,
+                formula: minimize(&mut tr.bdd, label, care, &tr.arena.atoms),
+                accepting,
+            })
+            .collect();
+        let mut eps: Vec<usize> = epsilon[r].iter().map(|&t| id_of_block[block[t]]).collect();
+        eps.sort_unstable();
+        eps.dedup();
+        let (component, description) = describe(tr, &raw, r);
+        states.push(State {
+            edges: state_edges,
+            epsilon: eps,
+            component,
+            description,
+            scc: 0,
+            accepting_scc: false,
+        });
+    }
+    if let Some(s) = sink {
+        states.push(State {
+            edges: vec![Edge {
+                to: s,
+                label: care,
+                formula: BoolFormula::True,
+                accepting: false,
+            }],
+            epsilon: Vec::new(),
+            component: Component::Sink,
+            description: "false".to_string(),
+            scc: 0,
+            accepting_scc: false,
+        });
+    }
+
+    // SCCs of the final automaton and the finite-specification test.
+    let ids: Vec<usize> = (0..states.len()).collect();
+    let comps = tarjan(&ids, |v| {
+        let s = &states[v];
+        s.edges
+            .iter()
+            .map(|e| e.to)
+            .chain(s.epsilon.iter().copied())
+            .collect()
+    });
+    let mut accepting_comps = Vec::new();
+    for (ci, comp) in comps.iter().enumerate() {
+        let acc = comp.iter().any(|&v| {
+            states[v]
+                .edges
+                .iter()
+                .any(|e| e.accepting && comp.binary_search(&e.to).is_ok())
+        });
+        for &v in comp {
+            states[v].scc = ci;
+            states[v].accepting_scc = acc;
+        }
+        if acc {
+            accepting_comps.push(ci);
+        }
+    }
+    let finite = accepting_comps.len() == 1 && {
+        let comp = &comps[accepting_comps[0]];
+        comp.len() == 1
+            && states[comp[0]].epsilon.is_empty()
+            && states[comp[0]].edges.iter().all(|e| e.to == comp[0])
+    };
+
+    Ldba {
+        formula: text.to_string(),
+        atoms: tr.arena.atoms.clone(),
+        initial: if live[raw.initial] {
+            0
+        } else {
+            sink.unwrap_or(0)
+        },
+        states,
+        sink,
+        finite,
+        constraints: options.constraints.clone(),
+        deterministic: raw.deterministic_by_construction
+            || raw.epsilon.iter().all(|e| e.is_empty()),
+        bdd: tr.bdd.clone(),
+        care,
+    }
+}
+
+/// States from which an accepting cycle is reachable (letters and ε).
+fn live_states(raw: &Raw) -> Vec<bool> {
+    let n = raw.states.len();
+    let ids: Vec<usize> = (0..n).collect();
+    let succ = |v: usize| -> Vec<usize> {
+        raw.edges[v]
+            .iter()
+            .map(|e| e.to)
+            .chain(raw.epsilon[v].iter().copied())
+            .collect()
+    };
+    let comps = tarjan(&ids, succ);
+    let mut comp_of = vec![0; n];
+    for (ci, c) in comps.iter().enumerate() {
+        for &v in c {
+            comp_of[v] = ci;
+        }
+    }
+    // Reverse topological order: successors' components come first.
+    let mut live_comp = vec![false; comps.len()];
+    for (ci, c) in comps.iter().enumerate() {
+        let accepting_cycle = c.iter().any(|&v| {
+            raw.edges[v]
+                .iter()
+                .any(|e| e.accepting && comp_of[e.to] == ci)
+        });
+        let reaches_live = c.iter().any(|&v| {
+            raw.edges[v]
+                .iter()
+                .map(|e| e.to)
+                .chain(raw.epsilon[v].iter().copied())
+                .any(|t| comp_of[t] != ci && live_comp[comp_of[t]])
+        });
+        live_comp[ci] = accepting_cycle || reaches_live;
+    }
+    (0..n).map(|v| live_comp[comp_of[v]]).collect()
+}
+
+/// The component and a human-readable description of raw state `i`.
+fn describe(tr: &mut Translator, raw: &Raw, i: usize) -> (Component, String) {
+    match &raw.states[i] {
+        StateKey::Initial(q) => {
+            let text = match raw.origin[i] {
+                Some(f) => tr.arena.display(f).to_string(),
+                None => show_unfolded(tr, *q),
+            };
+            (Component::Initial, text)
+        }
+        StateKey::Accepting(st) => {
+            let g = &tr.guesses[st.guess as usize];
+            let y: Vec<String> =
+                g.y.iter()
+                    .map(|&f| tr.arena.display(f).to_string())
+                    .collect();
+            let live: Vec<String> = g
+                .live
+                .iter()
+                .map(|&f| tr.arena.display(f).to_string())
+                .collect();
+            let (safety, cur, idx) = (st.safety, st.cur, st.idx);
+            let mut parts = Vec::new();
+            if !y.is_empty() {
+                parts.push(format!("guess {{{}}}", y.join(", ")));
+            }
+            if safety != TRUE {
+                parts.push(format!("safety {}", show_unfolded(tr, safety)));
+            }
+            if idx == 0 {
+                if cur != TRUE {
+                    parts.push(format!("remainder {}", show_unfolded(tr, cur)));
+                }
+            } else {
+                parts.push(format!(
+                    "round {idx}/{}: G({}) pending {}",
+                    live.len(),
+                    live[(idx - 1) as usize],
+                    show_unfolded(tr, cur)
+                ));
+            }
+            if parts.is_empty() {
+                parts.push("true".to_string());
+            }
+            (Component::Accepting, parts.join("; "))
+        }
+    }
+}
+
+/// An unfolded state as a formula: literals are the current letter, `X …` the next step.
+fn show_unfolded(tr: &mut Translator, q: Node) -> String {
+    if q == TRUE {
+        return "true".into();
+    }
+    if q == FALSE {
+        return "false".into();
+    }
+    let (cubes, _) = tr.bdd.isop(q, q);
+    let n_atoms = tr.n_atoms;
+    let terms: Vec<String> = cubes
+        .iter()
+        .map(|c| {
+            let lits: Vec<String> = c
+                .iter()
+                .map(|&(v, pos)| {
+                    let body = if v < n_atoms {
+                        tr.arena.atoms[v as usize].to_string()
+                    } else {
+                        match tr.next_formula(v) {
+                            Some(f) => format!("X({})", tr.arena.display(f)),
+                            None => format!("v{v}"),
+                        }
+                    };
+                    if pos { body } else { format!("!{body}") }
+                })
+                .collect();
+            if lits.is_empty() {
+                "true".to_string()
+            } else {
+                lits.join(" & ")
+            }
+        })
+        .collect();
+    if terms.len() == 1 {
+        terms[0].clone()
+    } else {
+        terms
+            .iter()
+            .map(|t| {
+                if t.contains(" & ") {
+                    format!("({t})")
+                } else {
+                    t.clone()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(" | ")
+    }
+}

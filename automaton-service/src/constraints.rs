@@ -1,0 +1,174 @@
+//! Alphabet constraints: which assignments an environment can produce.
+//!
+//! An environment rarely produces every subset of the propositions: an agent is in at most one
+//! zone, a point is at most at one position, radiation above 0.5 is also above 0.3. Stating
+//! this lets the translation drop impossible transitions and states, and lets formula
+//! minimisation treat impossible assignments as don't-cares.
+
+use proto::{BoolFormula, Proposition};
+use serde::{Deserialize, Serialize};
+
+use crate::bdd::{Bdd, FALSE, Node, TRUE};
+
+/// One fact about the assignments an environment can produce.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Constraint {
+    /// At most one of these propositions holds at a time. An empty list means all the
+    /// formula's propositions.
+    Exclusive(Vec<Proposition>),
+    /// Whenever the first proposition holds, so does the second.
+    Implies(Proposition, Proposition),
+    /// Every possible assignment satisfies this formula.
+    Formula(BoolFormula),
+}
+
+/// Compiles constraints to the BDD of allowed assignments over `atoms`. Propositions that do
+/// not occur in the formula are existentially projected away: they cannot restrict it.
+pub fn care_set(
+    bdd: &mut Bdd,
+    atoms: &[Proposition],
+    constraints: &[Constraint],
+) -> Result<Node, String> {
+    let index = |p: &Proposition| atoms.iter().position(|a| a == p).map(|i| i as u32);
+    let mut care = TRUE;
+    for c in constraints {
+        let node = match c {
+            Constraint::Exclusive(props) => {
+                let vars: Vec<u32> = if props.is_empty() {
+                    (0..atoms.len() as u32).collect()
+                } else {
+                    props.iter().filter_map(index).collect()
+                };
+                at_most_one(bdd, &vars)
+            }
+            Constraint::Implies(a, b) => match (index(a), index(b)) {
+                (Some(a), Some(b)) => {
+                    let na = bdd.lit(a, false);
+                    let vb = bdd.var(b);
+                    bdd.or(na, vb)
+                }
+                _ => TRUE,
+            },
+            Constraint::Formula(f) => {
+                if f.is_epsilon() || contains_epsilon(f) {
+                    return Err(format!("constraint '{f}' mentions EPSILON"));
+                }
+                let extra = atoms.len() as u32;
+                let mut others: Vec<Proposition> = Vec::new();
+                let n = bool_to_bdd(bdd, f, &mut |p| {
+                    index(p).unwrap_or_else(|| {
+                        let i = others.iter().position(|o| o == p).unwrap_or_else(|| {
+                            others.push(p.clone());
+                            others.len() - 1
+                        });
+                        extra + i as u32
+                    })
+                });
+                bdd.exists(n, &|v| v >= extra)
+            }
+        };
+        care = bdd.and(care, node);
+    }
+    if care == FALSE {
+        return Err("the alphabet constraints allow no assignment at all".to_string());
+    }
+    Ok(care)
+}
+
+fn contains_epsilon(f: &BoolFormula) -> bool {
+    match f {
+        BoolFormula::Epsilon => true,
+        BoolFormula::Not(g) => contains_epsilon(g),
+        BoolFormula::And(xs) | BoolFormula::Or(xs) => xs.iter().any(contains_epsilon),
+        _ => false,
+    }
+}
+
+/// The BDD of a Boolean formula, with propositions numbered by `var`.
+pub fn bool_to_bdd(
+    bdd: &mut Bdd,
+    f: &BoolFormula,
+    var: &mut impl FnMut(&Proposition) -> u32,
+) -> Node {
+    match f {
+        BoolFormula::True => TRUE,
+        BoolFormula::False | BoolFormula::Epsilon => FALSE,
+        BoolFormula::Prop(p) => {
+            let v = var(p);
+            bdd.var(v)
+        }
+        BoolFormula::Not(g) => {
+            let n = bool_to_bdd(bdd, g, var);
+            bdd.not(n)
+        }
+        BoolFormula::And(xs) => {
+            let mut acc = TRUE;
+            for x in xs {
+                let n = bool_to_bdd(bdd, x, var);
+                acc = bdd.and(acc, n);
+            }
+            acc
+        }
+        BoolFormula::Or(xs) => {
+            let mut acc = FALSE;
+            for x in xs {
+                let n = bool_to_bdd(bdd, x, var);
+                acc = bdd.or(acc, n);
+            }
+            acc
+        }
+    }
+}
+
+/// At most one of `vars` is true.
+pub fn at_most_one(bdd: &mut Bdd, vars: &[u32]) -> Node {
+    // none_after[i]: no variable among vars[i..] is true.
+    let mut sorted = vars.to_vec();
+    sorted.sort_unstable();
+    sorted.dedup();
+    let mut none = TRUE;
+    let mut at_most = TRUE;
+    for &v in sorted.iter().rev() {
+        // at_most_one(v, rest) = (v ∧ none(rest)) ∨ (¬v ∧ at_most_one(rest))
+        let pv = bdd.var(v);
+        let nv = bdd.lit(v, false);
+        let a = bdd.and(pv, none);
+        let b = bdd.and(nv, at_most);
+        at_most = bdd.or(a, b);
+        none = bdd.and(nv, none);
+    }
+    at_most
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constraints_compile() {
+        let atoms: Vec<Proposition> = ["a", "b", "c"]
+            .iter()
+            .map(|s| Proposition::atom(*s))
+            .collect();
+        let mut bdd = Bdd::new();
+        let care = care_set(&mut bdd, &atoms, &[Constraint::Exclusive(vec![])]).unwrap();
+        assert_eq!(bdd.sat_count(care, 3), 4.0);
+        let care = care_set(
+            &mut bdd,
+            &atoms,
+            &[Constraint::Implies(
+                Proposition::atom("a"),
+                Proposition::atom("b"),
+            )],
+        )
+        .unwrap();
+        assert_eq!(bdd.sat_count(care, 3), 6.0);
+        // A constraint on a proposition outside the formula does not restrict it.
+        let f = BoolFormula::parse("a -> z").unwrap();
+        let care = care_set(&mut bdd, &atoms, &[Constraint::Formula(f)]).unwrap();
+        assert_eq!(care, TRUE);
+        let f = BoolFormula::parse("a & !a").unwrap();
+        assert!(care_set(&mut bdd, &atoms, &[Constraint::Formula(f)]).is_err());
+    }
+}

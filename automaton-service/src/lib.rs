@@ -1,0 +1,32 @@
+//! LTL → limit-deterministic Büchi automata (LDBA) → reach-avoid sequences.
+//!
+//! The crate is both the library that actors and the learner link and the `automaton-service`
+//! binary (a CLI and a zenoh query service). Modules, in pipeline order:
+//! - [`formula`]: NNF formulae, hash-consed;
+//! - [`bdd`]: the BDDs that make states canonical up to propositional equivalence;
+//! - [`ldba`]: the SEJK16/EKS20 construction (after-function, unfolding, G-set guesses,
+//!   accepting component, portfolio);
+//! - [`constraints`]: alphabet constraints stated by environments;
+//! - [`automaton`]: the finished automaton: sink, SCCs, stepping;
+//! - [`sequences`]: reach-avoid sequences from any state (the paper's Algorithm 1);
+//! - [`minimize`]: small Boolean formulae for edge labels;
+//! - [`output`]: HOA, DOT and JSON;
+//! - [`semantics`]: exact LTL semantics on lasso words, the reference the tests check against.
+
+pub mod automaton;
+pub mod bdd;
+pub mod constraints;
+pub mod formula;
+pub mod graph;
+pub mod ldba;
+pub mod minimize;
+pub mod output;
+pub mod semantics;
+pub mod sequences;
+
+pub use automaton::{
+    Component, Edge, Error, Ldba, Options, OutsideAlphabet, State, Step, translate, translate_ltl,
+};
+pub use constraints::Constraint;
+pub use ldba::Limits;
+pub use sequences::{PathSequence, SequenceOptions, sequences};

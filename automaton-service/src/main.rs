@@ -1,0 +1,151 @@
+//! `automaton-service`: LTL → LDBA → reach-avoid sequences, on the command line.
+//!
+//! ```text
+//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] 'FORMULA'
+//! automaton-service sequences 'FORMULA' [--state N] [--exclusive]
+//! ```
+//! Bad input prints a message on stderr and exits non-zero.
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use automaton_service::output::{dot, hoa, json};
+use automaton_service::{Constraint, Error, Ldba, Options, SequenceOptions, translate};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use proto::BoolFormula;
+
+#[derive(Parser)]
+#[command(
+    name = "automaton-service",
+    version,
+    about = "LTL to limit-deterministic Büchi automata and reach-avoid sequences"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Translate a formula and print the automaton.
+    Ldba {
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Hoa)]
+        format: Format,
+        /// HOA only: remove ε-jumps by closure, for tools that do not read them.
+        #[arg(long)]
+        no_epsilon: bool,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Print the reach-avoid sequences from a state, as JSON.
+    Sequences {
+        /// The state to start from (default: the initial state).
+        #[arg(long)]
+        state: Option<usize>,
+        /// Accepting visits the unrolled loop makes.
+        #[arg(long, default_value_t = 2)]
+        loops: usize,
+        /// Stop after this many paths.
+        #[arg(long, default_value_t = 256)]
+        max_paths: usize,
+        #[command(flatten)]
+        common: Common,
+    },
+}
+
+#[derive(Args)]
+struct Common {
+    /// The LTL formula, in Spot syntax.
+    formula: String,
+    /// At most one proposition is true at any time.
+    #[arg(long)]
+    exclusive: bool,
+    /// A Boolean formula every possible assignment satisfies, e.g. 'rad(0.5) -> rad(0.3)'.
+    /// May be repeated.
+    #[arg(long = "constraint", value_name = "FORMULA")]
+    constraints: Vec<String>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    Hoa,
+    Dot,
+    Json,
+}
+
+impl Common {
+    fn translate(&self) -> Result<Ldba, String> {
+        let mut options = Options::default();
+        if self.exclusive {
+            options.constraints.push(Constraint::Exclusive(Vec::new()));
+        }
+        for c in &self.constraints {
+            let f = BoolFormula::parse(c).map_err(|e| format!("in --constraint: {e}"))?;
+            options.constraints.push(Constraint::Formula(f));
+        }
+        translate(&self.formula, &options).map_err(|e| match e {
+            Error::Parse(p) => format!("in the formula: {p}"),
+            e => e.to_string(),
+        })
+    }
+}
+
+fn run(cli: Cli) -> Result<String, String> {
+    match cli.command {
+        Command::Ldba {
+            format,
+            no_epsilon,
+            common,
+        } => {
+            let mut ldba = common.translate()?;
+            Ok(match format {
+                Format::Hoa => hoa::write_hoa(&ldba, no_epsilon),
+                Format::Dot => dot::write_dot(&ldba),
+                Format::Json => {
+                    let j = json::ldba_json(&mut ldba, &SequenceOptions::default());
+                    serde_json::to_string_pretty(&j).map_err(|e| e.to_string())? + "\n"
+                }
+            })
+        }
+        Command::Sequences {
+            state,
+            loops,
+            max_paths,
+            common,
+        } => {
+            let mut ldba = common.translate()?;
+            let q = state.unwrap_or(ldba.initial);
+            if q >= ldba.num_states() {
+                return Err(format!(
+                    "state {q} does not exist: the automaton has states 0..{}",
+                    ldba.num_states() - 1
+                ));
+            }
+            let opts = SequenceOptions {
+                loops,
+                max_paths,
+                ..SequenceOptions::default()
+            };
+            let j = json::sequences_json(&mut ldba, q, &opts);
+            Ok(serde_json::to_string_pretty(&j).map_err(|e| e.to_string())? + "\n")
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(out) => {
+            let mut stdout = std::io::stdout().lock();
+            if stdout.write_all(out.as_bytes()).is_err() {
+                return ExitCode::from(1);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+    }
+}

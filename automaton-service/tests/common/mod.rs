@@ -1,0 +1,59 @@
+//! Shared generators for the property tests.
+#![allow(dead_code)]
+
+use automaton_service::semantics::Lasso;
+use proptest::prelude::*;
+use proto::{Ltl, Proposition};
+
+pub fn props(n: usize) -> Vec<Proposition> {
+    ["a", "b", "c", "d"][..n]
+        .iter()
+        .map(|s| Proposition::atom(*s))
+        .collect()
+}
+
+/// Random LTL formulae over `atoms` atoms using every operator, of depth at most `depth`.
+pub fn formula(atoms: usize, depth: u32) -> impl Strategy<Value = Ltl> {
+    let names: Vec<&'static str> = ["a", "b", "c", "d"][..atoms].to_vec();
+    let leaf = prop_oneof![
+        8 => proptest::sample::select(names).prop_map(Ltl::atom),
+        1 => Just(Ltl::True),
+        1 => Just(Ltl::False),
+    ];
+    leaf.prop_recursive(depth, 64, 2, |inner| {
+        let b = |x: Ltl| Box::new(x);
+        prop_oneof![
+            inner.clone().prop_map(move |x| Ltl::Not(b(x))),
+            inner.clone().prop_map(move |x| Ltl::Next(b(x))),
+            inner.clone().prop_map(move |x| Ltl::Finally(b(x))),
+            inner.clone().prop_map(move |x| Ltl::Globally(b(x))),
+            (inner.clone(), inner.clone()).prop_map(|(x, y)| Ltl::And(vec![x, y])),
+            (inner.clone(), inner.clone()).prop_map(|(x, y)| Ltl::Or(vec![x, y])),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Implies(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Equiv(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Xor(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Until(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Release(b(x), b(y))),
+            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::WeakUntil(b(x), b(y))),
+            (inner.clone(), inner).prop_map(move |(x, y)| Ltl::StrongRelease(b(x), b(y))),
+        ]
+    })
+}
+
+/// Random lasso words over `atoms` atoms: prefix of length ≤ 4, loop of length 1..=4.
+pub fn lasso(atoms: usize) -> impl Strategy<Value = Lasso> {
+    let letter = 0u64..(1 << atoms);
+    (
+        proptest::collection::vec(letter.clone(), 0..=4),
+        proptest::collection::vec(letter, 1..=4),
+    )
+        .prop_map(|(prefix, cycle)| {
+            let loop_start = prefix.len();
+            let mut letters = prefix;
+            letters.extend(cycle);
+            Lasso {
+                letters,
+                loop_start,
+            }
+        })
+}

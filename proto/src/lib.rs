@@ -1,0 +1,14 @@
+//! The shared vocabulary of PlatoLTL.
+//!
+//! Everything that crosses a crate or process boundary lives here:
+//! - [`Proposition`]: an atom, possibly a predicate instance such as `pos(0.3,-0.1,0.8)`;
+//! - [`ltl`]: LTL formulae in Spot's syntax, with a parser that never panics;
+//! - [`boolean`]: the Boolean formulae that make up reach-avoid sequences.
+
+pub mod boolean;
+pub mod ltl;
+pub mod proposition;
+
+pub use boolean::{BoolFormula, ReachAvoid, Sequence};
+pub use ltl::{Ltl, ParseError, parse_ltl};
+pub use proposition::Proposition;
