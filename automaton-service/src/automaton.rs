@@ -123,6 +123,8 @@ pub struct Ldba {
     pub(crate) bdd: Bdd,
     /// The allowed assignments.
     pub(crate) care: Node,
+    /// Minimised formulae by label, since sequences reuse the same sets over and over.
+    pub(crate) formulas: FxHashMap<Node, BoolFormula>,
 }
 
 impl Ldba {
@@ -229,7 +231,12 @@ impl Ldba {
 
     /// A small formula for an arbitrary set of assignments (BDD over the atoms).
     pub fn formula_of(&mut self, set: Node) -> BoolFormula {
-        minimize(&mut self.bdd, set, self.care, &self.atoms)
+        if let Some(f) = self.formulas.get(&set) {
+            return f.clone();
+        }
+        let f = minimize(&mut self.bdd, set, self.care, &self.atoms);
+        self.formulas.insert(set, f.clone());
+        f
     }
 }
 
@@ -374,6 +381,7 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
     let total = order.len() + usize::from(needs_sink);
 
     let mut states: Vec<State> = Vec::with_capacity(total);
+    let mut formulas: FxHashMap<Node, BoolFormula> = FxHashMap::default();
     for &b in &order {
         let r = rep[b];
         let mut merged: Vec<(usize, bool, Node)> = Vec::new();
@@ -396,7 +404,10 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
             .map(|(to, accepting, label)| Edge {
                 to,
                 label,
-                formula: minimize(&mut tr.bdd, label, care, &tr.arena.atoms),
+                formula: formulas
+                    .entry(label)
+                    .or_insert_with(|| minimize(&mut tr.bdd, label, care, &tr.arena.atoms))
+                    .clone(),
                 accepting,
             })
             .collect();
@@ -478,6 +489,7 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
             || raw.epsilon.iter().all(|e| e.is_empty()),
         bdd: tr.bdd.clone(),
         care,
+        formulas,
     }
 }
 
@@ -523,7 +535,8 @@ fn live_states(raw: &Raw) -> Vec<bool> {
 fn describe(tr: &mut Translator, raw: &Raw, i: usize) -> (Component, String) {
     match &raw.states[i] {
         StateKey::Initial(q) => {
-            let text = match raw.origin[i] {
+            let origin = raw.origin[i].or_else(|| raw.residual[i].and_then(|r| tr.refold(r)));
+            let text = match origin {
                 Some(f) => tr.arena.display(f).to_string(),
                 None => show_unfolded(tr, *q),
             };

@@ -30,6 +30,7 @@ pub struct Bdd {
     unique: FxHashMap<(u32, Node, Node), Node>,
     ite_cache: FxHashMap<(Node, Node, Node), Node>,
     not_cache: FxHashMap<Node, Node>,
+    isop_cache: FxHashMap<(Node, Node), (Vec<Cube>, Node)>,
 }
 
 impl Default for Bdd {
@@ -59,6 +60,7 @@ impl Bdd {
             unique: FxHashMap::default(),
             ite_cache: FxHashMap::default(),
             not_cache: FxHashMap::default(),
+            isop_cache: FxHashMap::default(),
         }
     }
 
@@ -371,11 +373,65 @@ impl Bdd {
         merged
     }
 
+    /// [`Bdd::cofactors_below`] for several functions at once: the classes of assignments to
+    /// the variables `< bound` that lead every function to the same residual tuple. Classes
+    /// where some function becomes `FALSE` are dropped.
+    pub fn joint_cofactors_below(&mut self, fs: &[Node], bound: u32) -> Vec<(Vec<Node>, Node)> {
+        let mut memo: FxHashMap<Vec<Node>, Vec<(Vec<Node>, Node)>> = FxHashMap::default();
+        self.joint_rec(fs.to_vec(), bound, &mut memo)
+    }
+
+    fn joint_rec(
+        &mut self,
+        fs: Vec<Node>,
+        bound: u32,
+        memo: &mut FxHashMap<Vec<Node>, Vec<(Vec<Node>, Node)>>,
+    ) -> Vec<(Vec<Node>, Node)> {
+        if fs.contains(&FALSE) {
+            return Vec::new();
+        }
+        let v = fs
+            .iter()
+            .map(|&f| self.var_of(f))
+            .min()
+            .unwrap_or(TERMINAL_VAR);
+        if v == TERMINAL_VAR || v >= bound {
+            return vec![(fs, TRUE)];
+        }
+        if let Some(r) = memo.get(&fs) {
+            return r.clone();
+        }
+        let lo_fs: Vec<Node> = fs.iter().map(|&f| self.cofactor(f, v).0).collect();
+        let hi_fs: Vec<Node> = fs.iter().map(|&f| self.cofactor(f, v).1).collect();
+        let lo = self.joint_rec(lo_fs, bound, memo);
+        let hi = self.joint_rec(hi_fs, bound, memo);
+        let nv = self.lit(v, false);
+        let pv = self.lit(v, true);
+        let mut merged: Vec<(Vec<Node>, Node)> = Vec::with_capacity(lo.len() + hi.len());
+        for (r, label) in lo {
+            let l = self.and(nv, label);
+            merged.push((r, l));
+        }
+        for (r, label) in hi {
+            let l = self.and(pv, label);
+            if let Some(slot) = merged.iter_mut().find(|(r2, _)| *r2 == r) {
+                slot.1 = self.or(slot.1, l);
+            } else {
+                merged.push((r, l));
+            }
+        }
+        memo.insert(fs, merged.clone());
+        merged
+    }
+
     /// An irredundant sum-of-products `c` with `lower ⇒ c ⇒ upper` (Minato–Morreale ISOP).
     /// Requires `lower ⇒ upper`. Returns the cubes and their disjunction.
     pub fn isop(&mut self, lower: Node, upper: Node) -> (Vec<Cube>, Node) {
-        let mut memo = FxHashMap::default();
-        self.isop_rec(lower, upper, &mut memo)
+        // Results are canonical, so the cache outlives the call.
+        let mut memo = std::mem::take(&mut self.isop_cache);
+        let r = self.isop_rec(lower, upper, &mut memo);
+        self.isop_cache = memo;
+        r
     }
 
     fn isop_rec(

@@ -17,6 +17,8 @@ pub enum Constraint {
     /// At most one of these propositions holds at a time. An empty list means all the
     /// formula's propositions.
     Exclusive(Vec<Proposition>),
+    /// At most `k` of these propositions hold at a time (empty: all the formula's).
+    AtMost(usize, Vec<Proposition>),
     /// Whenever the first proposition holds, so does the second.
     Implies(Proposition, Proposition),
     /// Every possible assignment satisfies this formula.
@@ -34,13 +36,17 @@ pub fn care_set(
     let mut care = TRUE;
     for c in constraints {
         let node = match c {
-            Constraint::Exclusive(props) => {
+            Constraint::Exclusive(props) | Constraint::AtMost(_, props) => {
                 let vars: Vec<u32> = if props.is_empty() {
                     (0..atoms.len() as u32).collect()
                 } else {
                     props.iter().filter_map(index).collect()
                 };
-                at_most_one(bdd, &vars)
+                let k = match c {
+                    Constraint::AtMost(k, _) => *k,
+                    _ => 1,
+                };
+                at_most(bdd, &vars, k)
             }
             Constraint::Implies(a, b) => match (index(a), index(b)) {
                 (Some(a), Some(b)) => {
@@ -121,24 +127,30 @@ pub fn bool_to_bdd(
     }
 }
 
-/// At most one of `vars` is true.
-pub fn at_most_one(bdd: &mut Bdd, vars: &[u32]) -> Node {
-    // none_after[i]: no variable among vars[i..] is true.
+/// At most `k` of `vars` are true.
+pub fn at_most(bdd: &mut Bdd, vars: &[u32], k: usize) -> Node {
     let mut sorted = vars.to_vec();
     sorted.sort_unstable();
     sorted.dedup();
-    let mut none = TRUE;
-    let mut at_most = TRUE;
+    // le[j]: at most j of the variables processed so far (a suffix of `sorted`) are true.
+    let mut le: Vec<Node> = vec![TRUE; k + 1];
     for &v in sorted.iter().rev() {
-        // at_most_one(v, rest) = (v ∧ none(rest)) ∨ (¬v ∧ at_most_one(rest))
         let pv = bdd.var(v);
         let nv = bdd.lit(v, false);
-        let a = bdd.and(pv, none);
-        let b = bdd.and(nv, at_most);
-        at_most = bdd.or(a, b);
-        none = bdd.and(nv, none);
+        let mut next = Vec::with_capacity(k + 1);
+        for j in 0..=k {
+            // at most j with v: v true and at most j-1 in the rest, or v false and at most j.
+            let with_v = if j == 0 {
+                FALSE
+            } else {
+                bdd.and(pv, le[j - 1])
+            };
+            let without = bdd.and(nv, le[j]);
+            next.push(bdd.or(with_v, without));
+        }
+        le = next;
     }
-    at_most
+    le[k]
 }
 
 #[cfg(test)]
@@ -154,6 +166,8 @@ mod tests {
         let mut bdd = Bdd::new();
         let care = care_set(&mut bdd, &atoms, &[Constraint::Exclusive(vec![])]).unwrap();
         assert_eq!(bdd.sat_count(care, 3), 4.0);
+        let care = care_set(&mut bdd, &atoms, &[Constraint::AtMost(2, vec![])]).unwrap();
+        assert_eq!(bdd.sat_count(care, 3), 7.0);
         let care = care_set(
             &mut bdd,
             &atoms,

@@ -104,6 +104,8 @@ pub struct Raw {
     pub initial: usize,
     /// Display formula of each initial-component state, where known.
     pub origin: Vec<Option<F>>,
+    /// For initial-component states: a residual (next-step obligations) that leads there.
+    pub residual: Vec<Option<Node>>,
     /// Whether the portfolio built the automaton without any guess.
     pub deterministic_by_construction: bool,
 }
@@ -120,6 +122,7 @@ pub struct Translator {
     unfold_memo: FxHashMap<F, Node>,
     succ_memo: FxHashMap<Node, Node>,
     cof_memo: FxHashMap<Node, Vec<(Node, Node)>>,
+    absorbing_memo: FxHashMap<(u32, usize), bool>,
     /// Temporal subformulae that are co-safety and have only co-safety temporal ancestors:
     /// obligations that are created once and never regenerated.
     one_shot: FxHashSet<F>,
@@ -147,6 +150,7 @@ impl Translator {
             unfold_memo: FxHashMap::default(),
             succ_memo: FxHashMap::default(),
             cof_memo: FxHashMap::default(),
+            absorbing_memo: FxHashMap::default(),
             one_shot: FxHashSet::default(),
             guesses: Vec::new(),
             guess_index: FxHashMap::default(),
@@ -317,22 +321,39 @@ impl Translator {
     /// The af-successors of an unfolded state, by letter class (SEJK16 Def. 5): each successor
     /// with the letters that lead to it, and whether some residual leading to it owes no
     /// one-shot obligation. `ff` successors are omitted.
-    pub fn af_successors(&mut self, state: Node) -> Vec<(Node, Node, bool)> {
-        let mut out: Vec<(Node, Node, bool)> = Vec::new();
+    pub fn af_successors(&mut self, state: Node) -> Vec<(Node, Node, bool, Node)> {
+        let mut out: Vec<(Node, Node, bool, Node)> = Vec::new();
         for (res, label) in self.letter_classes(state) {
             let s = self.af_residual(res);
             if s == FALSE {
                 continue;
             }
             let free = !self.owes_one_shot(res);
-            if let Some(slot) = out.iter_mut().find(|(t, _, _)| *t == s) {
+            if let Some(slot) = out.iter_mut().find(|(t, _, _, _)| *t == s) {
                 slot.1 = self.bdd.or(slot.1, label);
                 slot.2 |= free;
             } else {
-                out.push((s, label, free));
+                out.push((s, label, free, res));
             }
         }
         out
+    }
+
+    /// The formula a residual stands for: its next-step obligations as formulae.
+    pub fn refold(&mut self, residual: Node) -> Option<F> {
+        let (cubes, _) = self.bdd.isop(residual, residual);
+        let mut terms = Vec::with_capacity(cubes.len());
+        for c in cubes {
+            let mut conj = Vec::with_capacity(c.len());
+            for (v, positive) in c {
+                if !positive {
+                    return None;
+                }
+                conj.push(self.next_formula(v)?);
+            }
+            terms.push(self.arena.and(conj));
+        }
+        Some(self.arena.or(terms))
     }
 
     /// Whether an unfolded state is a syntactic safety formula: every temporal variable in it is
@@ -683,7 +704,7 @@ impl Translator {
             pend[j] = r;
             r = TRUE;
         }
-        let arrival = pend.clone();
+        let arrival: Vec<Option<Node>> = pend.iter().map(|&p| Some(p)).collect();
         let mut st = AccState {
             guess,
             safety,
@@ -691,7 +712,8 @@ impl Translator {
             cur: r,
             pend: pend.into_boxed_slice(),
         };
-        self.advance(&mut st, &arrival);
+        // Every arrival is known, so this cannot ask for a split.
+        self.advance(&mut st, &arrival).ok()?;
         Some(st)
     }
 
@@ -699,23 +721,23 @@ impl Translator {
     /// arriving at obligation `j`, `cur` becomes `arrival[j]`: the copies that exist up to the
     /// current position (the fresh copy for the next position waits for the next round, so
     /// progress made by the current letter is kept). Returns whether the index wrapped around,
-    /// which makes the edge accepting.
-    fn advance(&mut self, st: &mut AccState, arrival: &[Node]) -> bool {
+    /// which makes the edge accepting, or `Err(j)` if `arrival[j]` is needed but unknown.
+    fn advance(&mut self, st: &mut AccState, arrival: &[Option<Node>]) -> Result<bool, usize> {
         let k = st.pend.len() as u32;
         if k == 0 {
             if st.cur != TRUE && self.bdd.implies(st.safety, st.cur) {
                 st.cur = TRUE;
             }
-            return st.cur == TRUE;
+            return Ok(st.cur == TRUE);
         }
         if st.idx == 0 {
             let all_pend = self.bdd.and_all(st.pend.iter().copied());
             let context = self.bdd.and(st.safety, all_pend);
             if st.cur == TRUE || self.bdd.implies(context, st.cur) {
                 st.idx = 1;
-                st.cur = arrival[0];
+                st.cur = arrival[0].ok_or(0usize)?;
             } else {
-                return false;
+                return Ok(false);
             }
         }
         let mut wrapped = false;
@@ -730,65 +752,84 @@ impl Translator {
                 // After a wrap the new round starts from the next position: the current
                 // letter already counted for the round that just ended.
                 let j = (st.idx - 1) as usize;
-                st.cur = if wrapped { st.pend[j] } else { arrival[j] };
+                st.cur = if wrapped {
+                    st.pend[j]
+                } else {
+                    arrival[j].ok_or(j)?
+                };
             } else {
                 break;
             }
         }
-        wrapped
+        Ok(wrapped)
+    }
+
+    /// Whether obligation `j` of a guess absorbs its older copies: from the fresh copy alone,
+    /// every letter leads back to exactly the fresh copy (true of `F`-type operands).
+    fn absorbing(&mut self, guess: u32, j: usize) -> bool {
+        if let Some(&a) = self.absorbing_memo.get(&(guess, j)) {
+            return a;
+        }
+        let fresh = self.guesses[guess as usize].fresh[j];
+        let mut a = true;
+        for (r, _) in self.letter_classes(fresh) {
+            let s = self.af_residual(r);
+            if self.bdd.and(s, fresh) != fresh {
+                a = false;
+                break;
+            }
+        }
+        self.absorbing_memo.insert((guess, j), a);
+        a
     }
 
     /// The successors of an accepting state by letter class: `(label, successor, accepting)`.
     pub fn acc_successors(&mut self, st: &AccState) -> Vec<(Node, AccState, bool)> {
-        let guess = &self.guesses[st.guess as usize];
-        let fresh = guess.fresh.clone();
-        // Joint letter classes of all components.
-        let mut comps: Vec<Node> = Vec::with_capacity(2 + st.pend.len());
-        comps.push(st.safety);
-        comps.push(st.cur);
-        comps.extend(st.pend.iter().copied());
-        let mut classes: Vec<(Node, Vec<Node>)> = vec![(self.care, Vec::new())];
-        for &c in &comps {
-            let cof = self.letter_classes(c);
-            let mut next = Vec::with_capacity(classes.len() * cof.len());
-            for (label, rs) in &classes {
-                for &(res, l) in &cof {
-                    if res == FALSE {
-                        continue;
-                    }
-                    let ll = self.bdd.and(*label, l);
-                    if ll != FALSE {
-                        let mut rs2 = rs.clone();
-                        rs2.push(res);
-                        next.push((ll, rs2));
-                    }
-                }
+        let fresh = self.guesses[st.guess as usize].fresh.clone();
+        let k = fresh.len();
+        // Obligations that hold only the fresh copy and absorb older ones stay so whatever
+        // the letter: split the letters on them only if the round-robin arrives at them.
+        let lazy: Vec<bool> = (0..k)
+            .map(|j| st.pend[j] == fresh[j] && self.absorbing(st.guess, j))
+            .collect();
+        let active: Vec<usize> = (0..k).filter(|&j| !lazy[j]).collect();
+        let mut comps: Vec<Node> = vec![self.care, st.safety, st.cur];
+        comps.extend(active.iter().map(|&j| st.pend[j]));
+        // Work items: (label, safety residual, cur residual, residual of each pend if split).
+        type Item = (Node, Node, Node, Vec<Option<Node>>);
+        let mut work: Vec<Item> = Vec::new();
+        for (rs, label) in self.bdd.joint_cofactors_below(&comps, self.n_atoms) {
+            let mut pend_r = vec![None; k];
+            for (pos, &j) in active.iter().enumerate() {
+                pend_r[j] = Some(rs[3 + pos]);
             }
-            classes = next;
-            if classes.is_empty() {
-                return Vec::new();
-            }
+            work.push((label, rs[1], rs[2], pend_r));
         }
         let mut out: Vec<(Node, AccState, bool)> = Vec::new();
-        'class: for (label, rs) in classes {
-            let safety = self.af_residual(rs[0]);
-            if safety == FALSE {
+        'item: while let Some((label, safety_r, cur_r, pend_r)) = work.pop() {
+            let safety = self.af_residual(safety_r);
+            let cur = self.af_residual(cur_r);
+            if safety == FALSE || cur == FALSE {
                 continue;
             }
-            let cur = self.af_residual(rs[1]);
-            if cur == FALSE {
-                continue;
-            }
-            let mut pend = Vec::with_capacity(fresh.len());
-            let mut arrival = Vec::with_capacity(fresh.len());
-            for (j, &r) in rs[2..].iter().enumerate() {
-                let s = self.af_residual(r);
-                let p = self.bdd.and(s, fresh[j]);
-                if p == FALSE {
-                    continue 'class;
+            let mut pend = Vec::with_capacity(k);
+            let mut arrival = Vec::with_capacity(k);
+            for j in 0..k {
+                match pend_r[j] {
+                    Some(r) => {
+                        let s = self.af_residual(r);
+                        let p = self.bdd.and(s, fresh[j]);
+                        if p == FALSE {
+                            continue 'item;
+                        }
+                        arrival.push(Some(s));
+                        pend.push(p);
+                    }
+                    None => {
+                        arrival.push(None);
+                        pend.push(fresh[j]);
+                    }
                 }
-                arrival.push(s);
-                pend.push(p);
             }
             let mut next = AccState {
                 guess: st.guess,
@@ -797,11 +838,24 @@ impl Translator {
                 cur,
                 pend: pend.into_boxed_slice(),
             };
-            let acc = self.advance(&mut next, &arrival);
-            if let Some(slot) = out.iter_mut().find(|(_, s, a)| *s == next && *a == acc) {
-                slot.0 = self.bdd.or(slot.0, label);
-            } else {
-                out.push((label, next, acc));
+            match self.advance(&mut next, &arrival) {
+                Ok(acc) => {
+                    if let Some(slot) = out.iter_mut().find(|(_, s, a)| *s == next && *a == acc) {
+                        slot.0 = self.bdd.or(slot.0, label);
+                    } else {
+                        out.push((label, next, acc));
+                    }
+                }
+                Err(j) => {
+                    for (r, l) in self.letter_classes(st.pend[j]) {
+                        let part = self.bdd.and(l, label);
+                        if part != FALSE {
+                            let mut pr = pend_r.clone();
+                            pr[j] = Some(r);
+                            work.push((part, safety_r, cur_r, pr));
+                        }
+                    }
+                }
             }
         }
         out
@@ -886,6 +940,7 @@ impl Translator {
             epsilon: Vec::new(),
             initial: 0,
             origin: Vec::new(),
+            residual: Vec::new(),
             deterministic_by_construction: false,
         };
         let mut index: FxHashMap<StateKey, usize> = FxHashMap::default();
@@ -908,6 +963,7 @@ impl Translator {
             raw.edges.push(Vec::new());
             raw.epsilon.push(Vec::new());
             raw.origin.push(origin);
+            raw.residual.push(None);
             index.insert(key, i);
             queue.push_back(i);
             Ok(i)
@@ -954,7 +1010,7 @@ impl Translator {
                 break;
             };
             initial_ids.push(i);
-            for (succ, label, free) in self.af_successors(q) {
+            for (succ, label, free, residual) in self.af_successors(q) {
                 let safe = self.is_safety_state(succ);
                 let origin = None;
                 let j = add(
@@ -964,6 +1020,9 @@ impl Translator {
                     StateKey::Initial(succ),
                     origin,
                 )?;
+                if raw.residual[j].is_none() {
+                    raw.residual[j] = Some(residual);
+                }
                 if free {
                     unblocked.insert(j);
                 }

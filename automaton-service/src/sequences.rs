@@ -98,7 +98,10 @@ fn dfs(
     let q = *path.last().unwrap_or(&0);
     let depth = path.len() - 1;
     let mut local: Vec<Found> = Vec::new();
-    let mut avoid = FALSE;
+    // Avoid candidates by target; a target some other edge reaches on a path is not avoided
+    // (a non-accepting edge to the path's next state is no regression).
+    let mut rejected: Vec<(usize, Node)> = Vec::new();
+    let mut yielding: Vec<usize> = Vec::new();
     let edges: Vec<(usize, usize, bool, Node)> = ldba.states[q]
         .edges
         .iter()
@@ -117,9 +120,9 @@ fn dfs(
         if *budget == 0 {
             break;
         }
-        let mut add_avoid = |ldba: &mut Ldba, label: Option<Node>| {
+        let mut add_avoid = |_: &mut Ldba, label: Option<Node>| {
             if let Some(l) = label {
-                avoid = ldba.bdd().or(avoid, l);
+                rejected.push((to, l));
             }
         };
         if to == q {
@@ -145,6 +148,7 @@ fn dfs(
                 });
             if closes_accepting {
                 *budget -= 1;
+                yielding.push(to);
                 local.push(Found {
                     steps: vec![(q, t, FALSE)],
                     loop_to: k,
@@ -164,10 +168,18 @@ fn dfs(
         trans.pop();
         if below.is_empty() {
             add_avoid(ldba, label);
+        } else {
+            yielding.push(to);
         }
         for mut f in below {
             f.steps.insert(0, (q, t, FALSE));
             local.push(f);
+        }
+    }
+    let mut avoid = FALSE;
+    for (to, l) in rejected {
+        if !yielding.contains(&to) {
+            avoid = ldba.bdd().or(avoid, l);
         }
     }
     // Every path through this state at this depth shares its avoid set.

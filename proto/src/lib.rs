@@ -8,6 +8,7 @@
 pub mod boolean;
 pub mod ltl;
 pub mod proposition;
+pub mod specs;
 
 pub use boolean::{BoolFormula, ReachAvoid, Sequence};
 pub use ltl::{Ltl, ParseError, parse_ltl};
