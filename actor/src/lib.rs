@@ -1,1 +1,44 @@
-//! placeholder
+//! The actor side of PlatoLTL: environments, proposition sets, curricula, tasks, rendering.
+//!
+//! Modules, from the simulator up:
+//! - [`env`]: the four predicate-based environments (RGBZoneEnv, XYZEnv, XYXYEnv,
+//!   FalloutWorld) behind one [`env::Env`] interface, with their labeling functions and
+//!   alphabet constraints;
+//! - [`propsets`]: training, unseen and continuous proposition sets, and the ablation's fixed
+//!   sets;
+//! - [`tasks`]: reach-avoid sequence tasks (training rewards), LTL formula tasks tracked
+//!   through their LDBA (evaluation), and the paper's evaluation templates;
+//! - [`curriculum`]: the paper's Table 5 curricula as data, stage progression and fallback,
+//!   and the samplers that make tasks valid on a configuration;
+//! - [`vec_env`]: N environments stepped together into contiguous buffers;
+//! - [`rollout`]: random-policy episodes as JSON lines, and the `--task` syntax;
+//! - [`render`]: trajectory pictures (PNG);
+//! - [`bench`]: environment throughput.
+
+pub mod bench;
+pub mod curriculum;
+pub mod env;
+pub mod propsets;
+pub mod render;
+pub mod rollout;
+pub mod tasks;
+pub mod vec_env;
+
+pub use curriculum::{Curriculum, CurriculumConfig, CurriculumState};
+pub use env::{ActionSpace, AnyEnv, Env, EnvConfig, EnvKind, EnvRng, ObsSpace, Probe, RawState};
+pub use propsets::{PropSet, PropSetConfig, PropSetKind};
+pub use tasks::{LtlTask, Progress, SequenceSpec, SequenceTask, Status, Task};
+pub use vec_env::{EpisodeEnd, TaskSource, VecEnv};
+
+#[cfg(test)]
+mod tests {
+    /// Actors step environments on worker threads.
+    #[test]
+    fn thread_safe() {
+        fn send<T: Send>() {}
+        send::<crate::VecEnv>();
+        send::<crate::Curriculum>();
+        send::<crate::AnyEnv>();
+        send::<crate::Task>();
+    }
+}

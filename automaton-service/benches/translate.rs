@@ -10,6 +10,21 @@ use std::time::Instant;
 use automaton_service::{Options, SequenceOptions, sequences, translate};
 use proto::specs::paper_specs;
 
+const RABINIZER: &str = include_str!("../../data/rabinizer4_sizes.txt");
+
+/// Rabinizer 4's (states, seconds) for a formula, from the anchor table.
+fn rabinizer(name: &str) -> (usize, f64) {
+    RABINIZER
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .find_map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            (f.first() == Some(&name))
+                .then(|| (f[2].parse().unwrap_or(0), f[5].parse().unwrap_or(0.0)))
+        })
+        .unwrap_or((0, 0.0))
+}
+
 fn median(mut xs: Vec<f64>) -> f64 {
     xs.sort_by(|a, b| a.total_cmp(b));
     xs[xs.len() / 2]

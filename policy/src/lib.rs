@@ -1,1 +1,24 @@
-//! placeholder
+//! PlatoLTL's networks and the paper's baselines, on burn's CPU backend (flex).
+//!
+//! Shared by actors (inference) and the learner (training):
+//! - [`config`]: methods and layer sizes (the paper's defaults);
+//! - [`encode`]: reach-avoid sequences → index arrays, each distinct context once;
+//! - [`sequence`]: the sequence modules (PlatoLTL, LTL-GNN, DeepLTL, position tokens);
+//! - [`observation`]: the observation modules (MLP, LiDAR CNN, grid CNN);
+//! - [`model`]: the actor-critic;
+//! - [`distribution`]: the mixed continuous/ε and categorical/ε distributions.
+
+pub mod config;
+pub mod distribution;
+pub mod encode;
+pub mod layers;
+pub mod model;
+pub mod observation;
+pub mod sequence;
+pub mod weights;
+
+pub use burn;
+pub use config::{Method, NetConfig, Sizes};
+pub use encode::{Encoded, TaskContext, encode};
+pub use model::{ActorCritic, PolicyOutput};
+pub use sequence::EncodedTensors;

@@ -8,8 +8,12 @@
 pub mod boolean;
 pub mod ltl;
 pub mod proposition;
+pub mod spaces;
 pub mod specs;
+pub mod trajectory;
 
 pub use boolean::{BoolFormula, ReachAvoid, Sequence};
 pub use ltl::{Ltl, ParseError, parse_ltl};
 pub use proposition::Proposition;
+pub use spaces::{ActionSpace, ObsSpace, PredicateSpec};
+pub use trajectory::{Context, EpisodeStats, TrajectoryBatch};

@@ -110,25 +110,29 @@ impl Ltl {
 
     /// Replaces every atom by `f(atom)`, e.g. to bind placeholders to predicate instances.
     pub fn map_atoms(&self, f: &mut impl FnMut(&Proposition) -> Ltl) -> Ltl {
-        let b =
-            |x: &Ltl, f: &mut dyn FnMut(&Proposition) -> Ltl| Box::new(x.map_atoms(&mut |p| f(p)));
+        self.map_atoms_dyn(f)
+    }
+
+    // A trait object keeps the recursion at one instantiation.
+    fn map_atoms_dyn(&self, f: &mut dyn FnMut(&Proposition) -> Ltl) -> Ltl {
+        let mut b = |x: &Ltl| Box::new(x.map_atoms_dyn(f));
         match self {
             Ltl::True => Ltl::True,
             Ltl::False => Ltl::False,
             Ltl::Atom(p) => f(p),
-            Ltl::Not(a) => Ltl::Not(b(a, f)),
-            Ltl::Next(a) => Ltl::Next(b(a, f)),
-            Ltl::Finally(a) => Ltl::Finally(b(a, f)),
-            Ltl::Globally(a) => Ltl::Globally(b(a, f)),
-            Ltl::And(xs) => Ltl::And(xs.iter().map(|x| x.map_atoms(f)).collect()),
-            Ltl::Or(xs) => Ltl::Or(xs.iter().map(|x| x.map_atoms(f)).collect()),
-            Ltl::Xor(x, y) => Ltl::Xor(b(x, f), b(y, f)),
-            Ltl::Implies(x, y) => Ltl::Implies(b(x, f), b(y, f)),
-            Ltl::Equiv(x, y) => Ltl::Equiv(b(x, f), b(y, f)),
-            Ltl::Until(x, y) => Ltl::Until(b(x, f), b(y, f)),
-            Ltl::Release(x, y) => Ltl::Release(b(x, f), b(y, f)),
-            Ltl::WeakUntil(x, y) => Ltl::WeakUntil(b(x, f), b(y, f)),
-            Ltl::StrongRelease(x, y) => Ltl::StrongRelease(b(x, f), b(y, f)),
+            Ltl::Not(a) => Ltl::Not(b(a)),
+            Ltl::Next(a) => Ltl::Next(b(a)),
+            Ltl::Finally(a) => Ltl::Finally(b(a)),
+            Ltl::Globally(a) => Ltl::Globally(b(a)),
+            Ltl::And(xs) => Ltl::And(xs.iter().map(|x| *b(x)).collect()),
+            Ltl::Or(xs) => Ltl::Or(xs.iter().map(|x| *b(x)).collect()),
+            Ltl::Xor(x, y) => Ltl::Xor(b(x), b(y)),
+            Ltl::Implies(x, y) => Ltl::Implies(b(x), b(y)),
+            Ltl::Equiv(x, y) => Ltl::Equiv(b(x), b(y)),
+            Ltl::Until(x, y) => Ltl::Until(b(x), b(y)),
+            Ltl::Release(x, y) => Ltl::Release(b(x), b(y)),
+            Ltl::WeakUntil(x, y) => Ltl::WeakUntil(b(x), b(y)),
+            Ltl::StrongRelease(x, y) => Ltl::StrongRelease(b(x), b(y)),
         }
     }
 
@@ -910,6 +914,16 @@ mod tests {
         assert!(parse_ltl(&wide).unwrap_err().message.contains("nodes"));
         let long_ok = vec!["a"; 10_000].join(" & ");
         assert!(parse_ltl(&long_ok).is_ok());
+    }
+
+    #[test]
+    fn map_atoms_binds_placeholders() {
+        let f = p("F (pos0 & X !pos1) U pos0");
+        let g = f.map_atoms(&mut |a| match a.name.as_str() {
+            "pos0" => Ltl::Atom(Proposition::instance("pos", vec![0.1, 0.2, 0.3])),
+            _ => Ltl::Atom(a.clone()),
+        });
+        assert_eq!(g, p("F (pos(0.1,0.2,0.3) & X !pos1) U pos(0.1,0.2,0.3)"));
     }
 
     #[test]

@@ -1,0 +1,317 @@
+//! Concrete sequences for a task shape, valid on the current configuration ("valid predicate
+//! parameters are sampled based on the reset environment configuration").
+//!
+//! Formulae are disjunctions of instances (plus XYXY conjunctions), built with
+//! `proto::BoolFormula::or`, so one instance is the bare proposition and none is `false`.
+//!
+//! - **RGBZoneEnv**: instances are the four zone colours. Step `i` draws reach and avoid from
+//!   the colours not reached at step `i − 1` (the agent is still in that zone when step `i`
+//!   starts), avoid disjoint from reach; counts are clipped to what is available.
+//! - **XYZEnv / XYXYEnv**: every instance is a fresh position, at the proposition set's
+//!   minimum distance from the task's other positions and from the agent.
+//! - **FalloutWorld**: cells come from the proposition set, thresholds too. Per step the avoid
+//!   cells (and, with probability `p_rad`, a `rad` instance) are drawn first, then the reach
+//!   cells among those reachable from the previous step's goals without meeting that avoid.
+//!   Start and goals must lie at or under the task's lowest threshold and be reachable
+//!   through such cells ([`FalloutWorld::task_feasible`], the paper's validity check); the map
+//!   is redrawn when no such task exists. Every task returned is feasible by construction.
+
+use proto::{BoolFormula, Proposition, ReachAvoid, Sequence};
+use rand::Rng;
+use rand::seq::SliceRandom;
+
+use super::{RadStayShape, ReachAvoidShape, ReachStayShape, TaskShape};
+use crate::env::fallout::{self, FalloutWorld, reachable};
+use crate::env::{AnyEnv, EnvRng};
+use crate::propsets::sample_positions;
+use crate::tasks::SequenceSpec;
+
+/// Samples a sequence of `shape` on `env`, or `None` when the configuration admits none
+/// (FalloutWorld redraws its map up to 100 times before giving up).
+pub fn sample(shape: &TaskShape, env: &mut AnyEnv, rng: &mut EnvRng) -> Option<SequenceSpec> {
+    match (shape, env) {
+        (TaskShape::ReachAvoid(s), AnyEnv::RgbZone(e)) => {
+            Some(rgb_reach_avoid(s, e.colours(), rng))
+        }
+        (TaskShape::ReachStay(s), AnyEnv::RgbZone(e)) => Some(rgb_reach_stay(s, e.colours(), rng)),
+        (TaskShape::ReachAvoid(s), env @ (AnyEnv::Xyz(_) | AnyEnv::Xyxy(_))) => {
+            points_reach_avoid(s, env, rng)
+        }
+        (TaskShape::ReachAvoid(s), AnyEnv::Fallout(w)) => {
+            redraw(w, rng, |w, rng| fallout_reach_avoid(s, w, rng))
+        }
+        (TaskShape::RadStay(s), AnyEnv::Fallout(w)) => {
+            redraw(w, rng, |w, rng| fallout_rad_stay(s, w, rng))
+        }
+        (shape, env) => {
+            crate::env::warn_once(
+                format!("shape:{shape:?}:{}", crate::env::Env::kind(env)),
+                || {
+                    format!(
+                        "task shape {shape:?} does not apply to {}; sampling a one-step reach",
+                        crate::env::Env::kind(env)
+                    )
+                },
+            );
+            let one = ReachAvoidShape {
+                n: super::Span::one(1),
+                reach: super::Span::one(1),
+                avoid: super::Span::one(0),
+                reach_conj: super::Span::one(0),
+                avoid_conj: super::Span::one(0),
+                p_rad: 0.0,
+                scaffold: false,
+            };
+            sample(&TaskShape::ReachAvoid(one), env, rng)
+        }
+    }
+}
+
+fn or_of(props: impl IntoIterator<Item = Proposition>) -> BoolFormula {
+    BoolFormula::or(props.into_iter().map(BoolFormula::Prop))
+}
+
+fn at(c: &[f64; 3]) -> Proposition {
+    Proposition::instance("at", c.to_vec())
+}
+
+fn rgb_reach_avoid(s: &ReachAvoidShape, colours: &[[f64; 3]; 4], rng: &mut EnvRng) -> SequenceSpec {
+    let n = s.n.draw(rng).max(1);
+    let mut last: Vec<usize> = Vec::new();
+    let mut steps = Vec::with_capacity(n as usize);
+    for _ in 0..n {
+        let mut cand: Vec<usize> = (0..colours.len()).filter(|i| !last.contains(i)).collect();
+        if cand.is_empty() {
+            // Only when a configured reach spans every colour.
+            cand = (0..colours.len()).collect();
+        }
+        cand.shuffle(rng);
+        let r = (s.reach.draw(rng) as usize).clamp(1, cand.len());
+        let a = (s.avoid.draw(rng) as usize).min(cand.len() - r);
+        let reach: Vec<usize> = cand[..r].to_vec();
+        let avoid = &cand[r..r + a];
+        steps.push(ReachAvoid {
+            reach: or_of(reach.iter().map(|&i| at(&colours[i]))),
+            avoid: or_of(avoid.iter().map(|&i| at(&colours[i]))),
+        });
+        last = reach;
+    }
+    SequenceSpec {
+        sequence: Sequence::new(steps),
+        repeat_last: 0,
+    }
+}
+
+fn rgb_reach_stay(s: &ReachStayShape, colours: &[[f64; 3]; 4], rng: &mut EnvRng) -> SequenceSpec {
+    let mut idx: Vec<usize> = (0..colours.len()).collect();
+    idx.shuffle(rng);
+    let p = at(&colours[idx[0]]);
+    let a = (s.avoid.draw(rng) as usize).min(idx.len() - 1);
+    let avoid = or_of(idx[1..1 + a].iter().map(|&i| at(&colours[i])));
+    SequenceSpec {
+        sequence: Sequence::new(vec![
+            ReachAvoid {
+                reach: BoolFormula::Epsilon,
+                avoid,
+            },
+            ReachAvoid {
+                reach: BoolFormula::Prop(p.clone()),
+                avoid: !BoolFormula::Prop(p),
+            },
+        ]),
+        repeat_last: s.stay.max(1),
+    }
+}
+
+fn points_reach_avoid(s: &ReachAvoidShape, env: &AnyEnv, rng: &mut EnvRng) -> Option<SequenceSpec> {
+    let (dim, name, agents): (usize, &str, Vec<Vec<f64>>) = match env {
+        AnyEnv::Xyz(e) => (3, "pos", vec![e.position().as_slice().to_vec()]),
+        AnyEnv::Xyxy(e) => (
+            2,
+            "xy",
+            e.points().iter().map(|p| p.as_slice().to_vec()).collect(),
+        ),
+        _ => return None,
+    };
+    let min_d = crate::env::Env::propset(env).min_distance();
+    let mut used: Vec<Vec<f64>> = Vec::new();
+    let fresh = |k: usize, used: &mut Vec<Vec<f64>>, rng: &mut EnvRng| {
+        let ps = sample_positions(dim, k, min_d, used, &agents, rng)?;
+        used.extend(ps.iter().cloned());
+        Some(
+            ps.into_iter()
+                .map(|p| Proposition::instance(name, p))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let n = s.n.draw(rng).max(1);
+    let mut steps = Vec::with_capacity(n as usize);
+    let mut prev_single: Option<Proposition> = None;
+    for i in 0..n {
+        let (mut r, rc) = if s.scaffold {
+            if i == 0 { (1, 0) } else { (0, 1) }
+        } else {
+            (s.reach.draw(rng) as usize, s.reach_conj.draw(rng) as usize)
+        };
+        if r + rc == 0 {
+            r = 1;
+        }
+        let mut reach: Vec<BoolFormula> = fresh(r, &mut used, rng)?
+            .into_iter()
+            .map(BoolFormula::Prop)
+            .collect();
+        for _ in 0..rc {
+            let pair = match (&prev_single, s.scaffold) {
+                (Some(p), true) => {
+                    let mut q = fresh(1, &mut used, rng)?;
+                    vec![p.clone(), q.remove(0)]
+                }
+                _ => fresh(2, &mut used, rng)?,
+            };
+            reach.push(BoolFormula::and(pair.into_iter().map(BoolFormula::Prop)));
+        }
+        let a = s.avoid.draw(rng) as usize;
+        let ac = s.avoid_conj.draw(rng) as usize;
+        let mut avoid: Vec<BoolFormula> = fresh(a, &mut used, rng)?
+            .into_iter()
+            .map(BoolFormula::Prop)
+            .collect();
+        for _ in 0..ac {
+            let pair = fresh(2, &mut used, rng)?;
+            avoid.push(BoolFormula::and(pair.into_iter().map(BoolFormula::Prop)));
+        }
+        prev_single = match reach.first() {
+            Some(BoolFormula::Prop(p)) if r == 1 && rc == 0 => Some(p.clone()),
+            _ => None,
+        };
+        steps.push(ReachAvoid {
+            reach: BoolFormula::or(reach),
+            avoid: BoolFormula::or(avoid),
+        });
+    }
+    Some(SequenceSpec {
+        sequence: Sequence::new(steps),
+        repeat_last: 0,
+    })
+}
+
+/// Tries `f` on the current map (20 times), then on up to 99 redrawn maps.
+fn redraw(
+    w: &mut FalloutWorld,
+    rng: &mut EnvRng,
+    mut f: impl FnMut(&FalloutWorld, &mut EnvRng) -> Option<SequenceSpec>,
+) -> Option<SequenceSpec> {
+    for k in 0..100 {
+        if k > 0 {
+            w.redraw_until(rng, |_| true);
+        }
+        for _ in 0..20 {
+            if let Some(s) = f(w, rng) {
+                return Some(s);
+            }
+        }
+    }
+    None
+}
+
+fn fallout_reach_avoid(
+    s: &ReachAvoidShape,
+    w: &FalloutWorld,
+    rng: &mut EnvRng,
+) -> Option<SequenceSpec> {
+    let n = s.n.draw(rng).max(1) as usize;
+    let set = crate::env::Env::propset(w);
+    // Thresholds first: the lowest one bounds the start and every goal.
+    let tols: Vec<Option<f64>> = (0..n)
+        .map(|_| (rng.random::<f64>() < s.p_rad).then(|| set.sample_rad(rng)))
+        .collect();
+    let tol_min = tols.iter().flatten().copied().reduce(f64::min);
+    let start = w.agent();
+    if !w.safe(tol_min, start) {
+        return None;
+    }
+    let set_locs: Vec<usize> = set
+        .locs()
+        .iter()
+        .map(|c| fallout::cell_index(c[0] as usize, c[1] as usize))
+        .collect();
+    if set_locs.is_empty() {
+        return None;
+    }
+    let mut used: Vec<usize> = vec![start];
+    let mut frontier: Vec<usize> = vec![start];
+    let mut goals: Vec<usize> = Vec::new();
+    let mut steps = Vec::with_capacity(n);
+    for tol in tols.iter().take(n) {
+        let a = s.avoid.draw(rng) as usize;
+        let mut avoid_locs: Vec<usize> = Vec::with_capacity(a);
+        for _ in 0..a * 8 {
+            if avoid_locs.len() == a {
+                break;
+            }
+            let c = set_locs[rng.random_range(0..set_locs.len())];
+            if !used.contains(&c) && !avoid_locs.contains(&c) {
+                avoid_locs.push(c);
+            }
+        }
+        if avoid_locs.len() < a {
+            return None;
+        }
+        let passable = |c: usize| !avoid_locs.contains(&c) && w.safe(*tol, c);
+        let region = reachable(&frontier, passable);
+        let mut cand: Vec<usize> = set_locs
+            .iter()
+            .copied()
+            .filter(|&c| region[c] && !used.contains(&c) && w.safe(tol_min, c))
+            .collect();
+        let r = (s.reach.draw(rng) as usize).max(1);
+        if cand.len() < r {
+            return None;
+        }
+        cand.shuffle(rng);
+        let reach: Vec<usize> = cand[..r].to_vec();
+        used.extend(&avoid_locs);
+        used.extend(&reach);
+        goals.extend(&reach);
+        frontier = reach.clone();
+        let mut avoid: Vec<Proposition> =
+            avoid_locs.iter().map(|&c| fallout::loc_prop(c)).collect();
+        if let Some(t) = tol {
+            avoid.push(fallout::rad_prop(*t));
+        }
+        steps.push(ReachAvoid {
+            reach: or_of(reach.iter().map(|&c| fallout::loc_prop(c))),
+            avoid: or_of(avoid),
+        });
+    }
+    let all_tols: Vec<f64> = tols.iter().flatten().copied().collect();
+    if !w.task_feasible(&goals, &all_tols) {
+        return None;
+    }
+    Some(SequenceSpec {
+        sequence: Sequence::new(steps),
+        repeat_last: 0,
+    })
+}
+
+fn fallout_rad_stay(s: &RadStayShape, w: &FalloutWorld, rng: &mut EnvRng) -> Option<SequenceSpec> {
+    let tol = crate::env::Env::propset(w).sample_rad(rng);
+    // The start is safe (the validity rule), so a safe cell to stay in exists.
+    if !w.safe(Some(tol), w.agent()) {
+        return None;
+    }
+    let rad = BoolFormula::Prop(fallout::rad_prop(tol));
+    Some(SequenceSpec {
+        sequence: Sequence::new(vec![
+            ReachAvoid {
+                reach: BoolFormula::Epsilon,
+                avoid: BoolFormula::False,
+            },
+            ReachAvoid {
+                reach: !rad.clone(),
+                avoid: rad,
+            },
+        ]),
+        repeat_last: s.stay.max(1),
+    })
+}

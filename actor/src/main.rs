@@ -1,0 +1,251 @@
+//! `actor`: inspect, render and benchmark the PlatoLTL environments.
+//!
+//! ```text
+//! actor rollout --env E [--seed S] [--episodes K] [--task T] [--props train|unseen|continuous]
+//!               [--fixed N] [--stage N] [--epsilon-prob P]     # JSON lines, one per step
+//! actor render  --env E [--seed S] --out traj.png [--task T] [...]   # one episode to PNG
+//! actor bench   [--env all|E] [--seconds 1.0] [--vec N]       # steps/s, one thread
+//! actor curriculum [--env E]                                   # the curricula as TOML
+//! actor bind --env E --template NAME [--seed S] [--count K]   # instantiate a template
+//! ```
+//! Logs go to stderr (`RUST_LOG`, default `warn`).
+
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use actor::curriculum::CurriculumConfig;
+use actor::env::{AnyEnv, Env, EnvConfig, EnvKind, EnvRng};
+use actor::propsets::{PropSetConfig, PropSetKind};
+use actor::rollout::{Rollout, TaskArg, parse_task_arg};
+use actor::{bench, render};
+use clap::{Args, Parser, Subcommand};
+use rand::SeedableRng;
+
+#[derive(Parser)]
+#[command(
+    name = "actor",
+    version,
+    about = "PlatoLTL environments: rollouts, rendering, benchmarks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Args, Clone)]
+struct EpisodeArgs {
+    /// Environment: rgb_zone, xyz, xyxy or fallout.
+    #[arg(long)]
+    env: EnvKind,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// An LTL formula, a template name, or a sequence (JSON or `seq: …`); default: a
+    /// curriculum task.
+    #[arg(long)]
+    task: Option<String>,
+    /// Proposition set: train, unseen or continuous.
+    #[arg(long, default_value = "train")]
+    props: PropSetKind,
+    /// Train on this many fixed propositions (the ablation's sets).
+    #[arg(long)]
+    fixed: Option<usize>,
+    /// Curriculum stage (1-based) for sampled tasks.
+    #[arg(long, default_value_t = 1)]
+    stage: usize,
+    /// Probability that the random policy takes an allowed ε-action.
+    #[arg(long, default_value_t = 0.05)]
+    epsilon_prob: f64,
+}
+
+impl EpisodeArgs {
+    fn config(&self) -> EnvConfig {
+        EnvConfig {
+            kind: self.env,
+            props: PropSetConfig {
+                kind: self.props,
+                fixed: self.fixed,
+                seed: self.seed,
+            },
+        }
+    }
+
+    fn rollout(&self) -> Result<Rollout, String> {
+        let config = self.config();
+        let task = match &self.task {
+            Some(t) => {
+                let arg: TaskArg = parse_task_arg(t)?;
+                Rollout::validate(&config, self.seed, &arg)?;
+                Some(arg)
+            }
+            None => None,
+        };
+        Ok(Rollout::new(
+            &config,
+            self.seed,
+            task,
+            self.stage.saturating_sub(1),
+            self.epsilon_prob,
+        ))
+    }
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print random-policy episodes as JSON lines, one per step.
+    Rollout {
+        #[command(flatten)]
+        episode: EpisodeArgs,
+        #[arg(long, default_value_t = 1)]
+        episodes: usize,
+    },
+    /// Render a random-policy episode to PNG.
+    Render {
+        #[command(flatten)]
+        episode: EpisodeArgs,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Environment steps per second on one thread, with random actions.
+    Bench {
+        /// An environment, or `all`.
+        #[arg(long, default_value = "all")]
+        env: String,
+        /// Seconds per measurement.
+        #[arg(long, default_value_t = 1.0)]
+        seconds: f64,
+        /// Also measure a vectorised env of this many slots with curriculum tasks (0: skip).
+        #[arg(long, default_value_t = 64)]
+        vec: usize,
+    },
+    /// Print the training curricula (Table 5) as TOML.
+    Curriculum {
+        #[arg(long)]
+        env: Option<EnvKind>,
+    },
+    /// Instantiate an evaluation template on random resets and print the bound formulae.
+    Bind {
+        #[arg(long)]
+        env: EnvKind,
+        #[arg(long)]
+        template: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value_t = 1)]
+        count: usize,
+    },
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .init();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Rollout { episode, episodes } => {
+            let mut r = episode.rollout()?;
+            let stdout = std::io::stdout();
+            let mut out = BufWriter::new(stdout.lock());
+            let mut failure: Option<String> = None;
+            for k in 0..episodes {
+                r.episode(k, |rec| {
+                    if failure.is_some() {
+                        return;
+                    }
+                    let line = serde_json::to_string(rec).map_err(|e| e.to_string());
+                    let res = line.and_then(|l| writeln!(out, "{l}").map_err(|e| e.to_string()));
+                    if let Err(e) = res {
+                        failure = Some(e);
+                    }
+                });
+                if let Some(e) = failure.take() {
+                    // A closed pipe (e.g. `| head`) ends the output quietly.
+                    if e.contains("Broken pipe") {
+                        return Ok(());
+                    }
+                    return Err(e);
+                }
+            }
+            out.flush().or_else(|e| {
+                if e.kind() == std::io::ErrorKind::BrokenPipe {
+                    Ok(())
+                } else {
+                    Err(e.to_string())
+                }
+            })
+        }
+        Command::Render { episode, out } => {
+            let mut r = episode.rollout()?;
+            let trace = r.episode(0, |_| {});
+            render::render(&trace, &out).map_err(|e| e.to_string())?;
+            eprintln!(
+                "wrote {} ({} steps, {:?})",
+                out.display(),
+                trace.states.len() - 1,
+                trace.status
+            );
+            Ok(())
+        }
+        Command::Bench { env, seconds, vec } => {
+            let kinds: Vec<EnvKind> = if env == "all" {
+                EnvKind::ALL.to_vec()
+            } else {
+                vec![env.parse()?]
+            };
+            for k in kinds {
+                println!("{}", bench::raw(k, seconds, 1));
+                if vec > 0 {
+                    println!("{}", bench::with_tasks(k, vec, seconds, 1));
+                }
+            }
+            Ok(())
+        }
+        Command::Curriculum { env } => {
+            let all: Vec<CurriculumConfig> = match env {
+                Some(k) => vec![CurriculumConfig::paper(k)],
+                None => EnvKind::ALL
+                    .iter()
+                    .map(|&k| CurriculumConfig::paper(k))
+                    .collect(),
+            };
+            print!(
+                "{}",
+                CurriculumConfig::to_toml(&all).map_err(|e| e.to_string())?
+            );
+            Ok(())
+        }
+        Command::Bind {
+            env,
+            template,
+            seed,
+            count,
+        } => {
+            let t = actor::tasks::template(&template)
+                .ok_or_else(|| format!("no template named '{template}'"))?;
+            let mut e = AnyEnv::by_kind(env);
+            let mut rng = EnvRng::seed_from_u64(seed);
+            for _ in 0..count {
+                e.reset(&mut rng, &[]);
+                let inst = t.instantiate(&mut e, &mut rng).map_err(|e| e.to_string())?;
+                println!(
+                    "{}",
+                    serde_json::to_string(&inst).map_err(|e| e.to_string())?
+                );
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,533 @@
+//! Curricula: stage advance and fallback, checkpoint/resume, and the validity of every sampled
+//! task (Fallout tasks checked for feasibility by an independent breadth-first search).
+
+use std::collections::VecDeque;
+
+use actor::curriculum::{
+    CurriculumConfig, Fallback, Metric, ReachAvoidShape, Span, Stage, StageTask, TaskShape,
+};
+use actor::env::fallout::{CELLS, SIDE};
+use actor::env::{AnyEnv, Env, EnvKind, EnvRng, FalloutWorld};
+use actor::{Curriculum, CurriculumState, SequenceSpec};
+use proto::{BoolFormula, Proposition};
+use rand::SeedableRng;
+
+fn simple(kappas: &[Option<f64>], window: usize, fallback: Option<Fallback>) -> CurriculumConfig {
+    let shape = TaskShape::ReachAvoid(ReachAvoidShape {
+        n: Span::one(1),
+        reach: Span::one(1),
+        avoid: Span::one(0),
+        reach_conj: Span::one(0),
+        avoid_conj: Span::one(0),
+        p_rad: 0.0,
+        scaffold: false,
+    });
+    CurriculumConfig {
+        env: EnvKind::Xyz,
+        window,
+        metric: Metric::SuccessRate,
+        fallback,
+        stages: kappas
+            .iter()
+            .map(|&kappa| Stage {
+                kappa,
+                tasks: vec![StageTask {
+                    p: 1.0,
+                    shape: shape.clone(),
+                }],
+            })
+            .collect(),
+    }
+}
+
+#[test]
+fn advances_when_window_full_and_kappa_met() {
+    let mut c = Curriculum::new(simple(&[Some(0.75), Some(0.9), None], 4, None), 0).unwrap();
+    // Three successes: window not full yet.
+    for _ in 0..3 {
+        assert_eq!(c.record(Some(0), 1.0, true), None);
+    }
+    assert_eq!(c.stage(), 0);
+    // A failure fills the window at exactly κ = 0.75: advances (>=).
+    let ch = c.record(Some(0), 0.0, false).unwrap();
+    assert_eq!((ch.from, ch.to, ch.metric), (0, 1, 0.75));
+    assert_eq!(c.stage(), 1);
+    assert!(c.state().window.is_empty());
+    // Stragglers sampled in stage 0 and episodes of no stage are ignored.
+    for _ in 0..10 {
+        assert_eq!(c.record(Some(0), 1.0, true), None);
+        assert_eq!(c.record(None, 1.0, true), None);
+    }
+    assert!(c.state().window.is_empty());
+    // The window rolls: an early failure leaves it after 4 newer episodes.
+    c.record(Some(1), 0.0, false);
+    for _ in 0..3 {
+        assert_eq!(c.record(Some(1), 1.0, true), None);
+    }
+    assert_eq!(c.metric(), Some(0.75));
+    let ch = c.record(Some(1), 1.0, true).unwrap();
+    assert_eq!((ch.from, ch.to), (1, 2));
+    // The final stage never advances.
+    for _ in 0..20 {
+        assert_eq!(c.record(Some(2), 1.0, true), None);
+    }
+    assert_eq!(c.stage(), 2);
+    assert_eq!(c.state().changes.len(), 2);
+}
+
+#[test]
+fn below_kappa_stays() {
+    let mut c = Curriculum::new(simple(&[Some(0.9), None], 10, None), 0).unwrap();
+    for i in 0..100 {
+        // 80 % success: never reaches 0.9.
+        assert_eq!(c.record(Some(0), 0.0, i % 5 != 0), None);
+    }
+    assert_eq!(c.stage(), 0);
+    assert_eq!(c.state().window.len(), 10);
+}
+
+#[test]
+fn falls_back_one_stage() {
+    let fb = Fallback {
+        below: 0.3,
+        min_episodes: 6,
+    };
+    let mut c = Curriculum::new(simple(&[Some(0.5), Some(0.9), None], 4, Some(fb)), 0).unwrap();
+    // Stage 0 never falls back, whatever its score.
+    for _ in 0..10 {
+        assert_eq!(c.record(Some(0), -1.0, false), None);
+    }
+    c.set_stage(2);
+    // Full window of failures, but only 4 episodes in the stage (< min_episodes).
+    for _ in 0..5 {
+        assert_eq!(c.record(Some(2), 0.0, false), None);
+    }
+    let ch = c.record(Some(2), 0.0, false).unwrap();
+    assert_eq!((ch.from, ch.to, ch.metric), (2, 1, 0.0));
+    assert_eq!(c.stage(), 1);
+    assert!(c.state().window.is_empty());
+    // 1 success in 4 (0.25 < 0.3) after enough episodes: falls back again.
+    for k in 0..5 {
+        assert_eq!(c.record(Some(1), 0.0, k == 4), None);
+    }
+    let ch = c.record(Some(1), 0.0, false).unwrap();
+    assert_eq!((ch.from, ch.to), (1, 0));
+    // Between the thresholds: neither.
+    c.set_stage(1);
+    for k in 0..40 {
+        assert_eq!(c.record(Some(1), 0.0, k % 2 == 0), None);
+    }
+    assert_eq!(c.stage(), 1);
+    // Scoring κ advances even with fallback configured.
+    for _ in 0..4 {
+        c.record(Some(1), 1.0, true);
+    }
+    assert_eq!(c.stage(), 2);
+}
+
+#[test]
+fn mean_return_metric() {
+    let mut cfg = simple(&[Some(0.5), None], 4, None);
+    cfg.metric = Metric::MeanReturn;
+    let mut c = Curriculum::new(cfg, 0).unwrap();
+    // 3 successes and a violation: success rate 0.75 but mean return 0.5.
+    for (r, s) in [(1.0, true), (1.0, true), (-1.0, false)] {
+        assert_eq!(c.record(Some(0), r, s), None);
+    }
+    c.record(Some(0), 1.0, true);
+    assert_eq!(c.stage(), 1);
+    let mut cfg = simple(&[Some(0.6), None], 4, None);
+    cfg.metric = Metric::MeanReturn;
+    let mut c = Curriculum::new(cfg, 0).unwrap();
+    for (r, s) in [(1.0, true), (1.0, true), (-1.0, false), (1.0, true)] {
+        c.record(Some(0), r, s);
+    }
+    assert_eq!(c.stage(), 0);
+}
+
+#[test]
+fn invalid_configs_are_rejected() {
+    assert!(Curriculum::new(simple(&[], 4, None), 0).is_err());
+    assert!(Curriculum::new(simple(&[None], 0, None), 0).is_err());
+    let mut cfg = simple(&[None], 4, None);
+    cfg.stages[0].tasks[0].p = 0.0;
+    assert!(Curriculum::new(cfg, 0).is_err());
+    assert!(CurriculumConfig::parse_all("curriculum = 3").is_err());
+}
+
+#[test]
+fn checkpoint_resumes_exactly() {
+    for kind in EnvKind::ALL {
+        let mut env = AnyEnv::by_kind(kind);
+        let mut rng = EnvRng::seed_from_u64(1);
+        let mut c = Curriculum::paper(kind, 99);
+        c.set_stage(4);
+        for k in 0..50 {
+            env.reset(&mut rng, &[]);
+            c.sample(&mut env);
+            c.record(Some(4), 1.0, k % 3 == 0);
+        }
+        let json = serde_json::to_string(c.state()).unwrap();
+        let state: CurriculumState = serde_json::from_str(&json).unwrap();
+        assert_eq!(&state, c.state());
+        let mut d = Curriculum::from_state(c.config().clone(), state).unwrap();
+        let mut env2 = env.clone();
+        let mut rng2 = rng.clone();
+        for _ in 0..30 {
+            env.reset(&mut rng, &[]);
+            env2.reset(&mut rng2, &[]);
+            let a = c.sample_spec(&mut env);
+            let b = d.sample_spec(&mut env2);
+            assert_eq!(a, b, "{kind}");
+        }
+        assert_eq!(c.state(), d.state());
+    }
+}
+
+/// The propositions occurring in a formula.
+fn atoms(f: &BoolFormula) -> Vec<Proposition> {
+    f.propositions()
+}
+
+/// Top-level disjuncts of a formula.
+fn disjuncts(f: &BoolFormula) -> Vec<BoolFormula> {
+    match f {
+        BoolFormula::Or(xs) => xs.clone(),
+        BoolFormula::False => Vec::new(),
+        f => vec![f.clone()],
+    }
+}
+
+fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+fn in_span(n: usize, s: Span) -> bool {
+    (s.lo as usize..=s.hi as usize).contains(&n)
+}
+
+fn check_rgb(env: &AnyEnv, spec: &SequenceSpec, shape: &TaskShape) {
+    let e = env.as_rgb_zone().unwrap();
+    let colours: Vec<Proposition> = e
+        .colours()
+        .iter()
+        .map(|c| Proposition::instance("at", c.to_vec()))
+        .collect();
+    for p in spec.sequence.propositions() {
+        assert!(colours.contains(&p), "{p} is not a zone colour");
+    }
+    let steps = &spec.sequence.steps;
+    match shape {
+        TaskShape::ReachAvoid(s) => {
+            assert!(in_span(steps.len(), s.n));
+            let mut last: Vec<Proposition> = Vec::new();
+            for st in steps {
+                let r = atoms(&st.reach);
+                let a = atoms(&st.avoid);
+                assert!(!r.is_empty() && r.len() <= s.reach.hi as usize);
+                assert!(a.len() <= s.avoid.hi as usize);
+                assert!(r.iter().all(|p| !a.contains(p) && !last.contains(p)));
+                assert!(a.iter().all(|p| !last.contains(p)));
+                assert_eq!(disjuncts(&st.reach).len(), r.len());
+                last = r;
+            }
+            assert_eq!(spec.repeat_last, 0);
+        }
+        TaskShape::ReachStay(s) => {
+            assert_eq!(steps.len(), 2);
+            assert!(steps[0].reach.is_epsilon());
+            let p = atoms(&steps[1].reach);
+            assert_eq!(p.len(), 1);
+            assert_eq!(steps[1].avoid, !steps[1].reach.clone());
+            let a = atoms(&steps[0].avoid);
+            assert!(in_span(a.len(), s.avoid) && !a.contains(&p[0]));
+            assert_eq!(spec.repeat_last, s.stay);
+        }
+        TaskShape::RadStay(_) => panic!("rad_stay in RGB"),
+    }
+}
+
+fn check_points(env: &AnyEnv, spec: &SequenceSpec, shape: &TaskShape) {
+    let (agents, min_d): (Vec<Vec<f64>>, f64) = match env {
+        AnyEnv::Xyz(e) => (vec![e.position().as_slice().to_vec()], 0.5),
+        AnyEnv::Xyxy(e) => (
+            e.points().iter().map(|p| p.as_slice().to_vec()).collect(),
+            0.35,
+        ),
+        _ => unreachable!(),
+    };
+    let props = spec.sequence.propositions();
+    for (i, p) in props.iter().enumerate() {
+        assert!(p.params.iter().all(|x| (-1.0..=1.0).contains(x)));
+        for a in &agents {
+            assert!(
+                dist(&p.params, a) >= min_d - 1e-9,
+                "{p} too close to the agent"
+            );
+        }
+        for q in &props[i + 1..] {
+            assert!(
+                dist(&p.params, &q.params) >= min_d - 1e-9,
+                "{p} and {q} too close"
+            );
+        }
+        // Nothing holds at the start.
+        assert!(!env.holds(p));
+    }
+    let TaskShape::ReachAvoid(s) = shape else {
+        panic!("point envs only have reach-avoid tasks")
+    };
+    let steps = &spec.sequence.steps;
+    assert!(in_span(steps.len(), s.n));
+    for (i, st) in steps.iter().enumerate() {
+        let d = disjuncts(&st.reach);
+        let singles = d
+            .iter()
+            .filter(|f| matches!(f, BoolFormula::Prop(_)))
+            .count();
+        let conj: Vec<&BoolFormula> = d
+            .iter()
+            .filter(|f| matches!(f, BoolFormula::And(_)))
+            .collect();
+        assert_eq!(singles + conj.len(), d.len());
+        assert!(conj.iter().all(|f| atoms(f).len() == 2));
+        if s.scaffold {
+            if i == 0 {
+                assert_eq!((singles, conj.len()), (1, 0));
+            } else {
+                assert_eq!((singles, conj.len()), (0, 1));
+                let first = atoms(&steps[0].reach);
+                assert!(
+                    atoms(conj[0]).contains(&first[0]),
+                    "scaffold reuses step 1's xy"
+                );
+            }
+        } else {
+            assert!(in_span(conj.len(), s.reach_conj));
+            assert!(
+                in_span(singles, s.reach) || (singles == 1 && s.reach.lo == 0 && conj.is_empty())
+            );
+        }
+        let a = disjuncts(&st.avoid);
+        let aconj = a
+            .iter()
+            .filter(|f| matches!(f, BoolFormula::And(_)))
+            .count();
+        assert!(in_span(a.len() - aconj, s.avoid));
+        assert!(in_span(aconj, s.avoid_conj));
+    }
+}
+
+/// Independent feasibility check for a Fallout task: labels each cell with the environment's
+/// own labeling function, then searches step by step over the 4-neighbourhood.
+fn fallout_feasible(world: &FalloutWorld, spec: &SequenceSpec) -> Result<(), String> {
+    let mut w = world.clone();
+    let start = world.agent();
+    let sat = |w: &mut FalloutWorld, c: usize, f: &BoolFormula| {
+        w.set_agent(c);
+        f.eval(&mut |p| w.holds(p))
+    };
+    let neighbours = |c: usize| {
+        let (x, y) = ((c % SIDE) as i32, (c / SIDE) as i32);
+        [(1, 0), (-1, 0), (0, 1), (0, -1)]
+            .into_iter()
+            .map(move |(dx, dy)| (x + dx, y + dy))
+            .filter(|&(x, y)| (0..SIDE as i32).contains(&x) && (0..SIDE as i32).contains(&y))
+            .map(|(x, y)| y as usize * SIDE + x as usize)
+    };
+    let steps = &spec.sequence.steps;
+    if steps[0].reach.is_epsilon() {
+        // Radiation reach-stay: the start is safe, so the agent can stay there.
+        return if sat(&mut w, start, &steps[1].reach) {
+            Ok(())
+        } else {
+            Err("start violates the stay".into())
+        };
+    }
+    // The paper's rule: start and goals under the lowest threshold, goals reachable under it.
+    let tols: Vec<f64> = spec
+        .sequence
+        .propositions()
+        .iter()
+        .filter(|p| p.name == "rad")
+        .map(|p| p.params[0])
+        .collect();
+    let tol = tols.iter().copied().fold(f64::INFINITY, f64::min);
+    let safe = |c: usize| world.radiation()[c] <= tol as f32;
+    if !safe(start) {
+        return Err("start above the lowest threshold".into());
+    }
+    let mut seen = vec![false; CELLS];
+    let mut q = VecDeque::from([start]);
+    seen[start] = true;
+    while let Some(c) = q.pop_front() {
+        for n in neighbours(c) {
+            if !seen[n] && safe(n) {
+                seen[n] = true;
+                q.push_back(n);
+            }
+        }
+    }
+    for st in steps {
+        for p in atoms(&st.reach) {
+            let c = p.params[1] as usize * SIDE + p.params[0] as usize;
+            if !safe(c) || !seen[c] {
+                return Err(format!("goal {p} unsafe or unreachable under {tol}"));
+            }
+        }
+    }
+    // Step by step: reach the step's goal without ever meeting its avoid.
+    let mut frontier = vec![start];
+    for (i, st) in steps.iter().enumerate() {
+        let avoid: Vec<bool> = (0..CELLS).map(|c| sat(&mut w, c, &st.avoid)).collect();
+        let reach: Vec<bool> = (0..CELLS).map(|c| sat(&mut w, c, &st.reach)).collect();
+        let mut seen = vec![false; CELLS];
+        let mut q: VecDeque<usize> = frontier.iter().copied().filter(|&c| !avoid[c]).collect();
+        for &c in &q {
+            seen[c] = true;
+        }
+        while let Some(c) = q.pop_front() {
+            for n in neighbours(c) {
+                if !seen[n] && !avoid[n] {
+                    seen[n] = true;
+                    q.push_back(n);
+                }
+            }
+        }
+        frontier = (0..CELLS).filter(|&c| seen[c] && reach[c]).collect();
+        if frontier.is_empty() {
+            return Err(format!("step {i} cannot be met"));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn sampled_tasks_are_valid() {
+    for kind in EnvKind::ALL {
+        let mut env = AnyEnv::by_kind(kind);
+        let mut rng = EnvRng::seed_from_u64(kind as u64);
+        let mut c = Curriculum::paper(kind, 5);
+        let stages = c.config().stages.clone();
+        for (si, stage) in stages.iter().enumerate() {
+            c.set_stage(si);
+            let per = if kind == EnvKind::Fallout { 300 } else { 150 };
+            let mut kinds_seen = vec![0usize; stage.tasks.len()];
+            for _ in 0..per {
+                env.reset(&mut rng, &[]);
+                let spec = c.sample_spec(&mut env);
+                // Which shape of the stage produced it.
+                let shape_idx = stage
+                    .tasks
+                    .iter()
+                    .position(|t| {
+                        matches!(
+                            (&t.shape, spec.sequence.steps[0].reach.is_epsilon()),
+                            (TaskShape::ReachAvoid(_), false)
+                                | (TaskShape::ReachStay(_) | TaskShape::RadStay(_), true)
+                        )
+                    })
+                    .expect("shape of the stage");
+                kinds_seen[shape_idx] += 1;
+                let shape = &stage.tasks[shape_idx].shape;
+                match kind {
+                    EnvKind::RgbZone => check_rgb(&env, &spec, shape),
+                    EnvKind::Xyz | EnvKind::Xyxy => check_points(&env, &spec, shape),
+                    EnvKind::Fallout => {
+                        let w = env.as_fallout().unwrap();
+                        if let Err(e) = fallout_feasible(w, &spec) {
+                            panic!("stage {}: infeasible {}: {e}", si + 1, spec.sequence);
+                        }
+                        if let TaskShape::ReachAvoid(s) = shape {
+                            assert!(in_span(spec.sequence.len(), s.n));
+                            if s.p_rad == 0.0 {
+                                assert!(
+                                    spec.sequence.propositions().iter().all(|p| p.name == "loc")
+                                );
+                            }
+                            // Goals and avoided cells come from the training checkerboard.
+                            for p in spec.sequence.propositions() {
+                                if p.name == "loc" {
+                                    assert_eq!((p.params[0] + p.params[1]) as usize % 2, 0);
+                                } else {
+                                    assert!(
+                                        [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8].contains(&p.params[0])
+                                    );
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            // Every task type of a stage is sampled, roughly at its P_seq.
+            for (k, t) in stage.tasks.iter().enumerate() {
+                let frac = kinds_seen[k] as f64 / per as f64;
+                assert!(
+                    (frac - t.p).abs() < 0.12,
+                    "{kind} stage {}: {frac} vs {}",
+                    si + 1,
+                    t.p
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn fallout_rad_probability() {
+    let mut env = AnyEnv::by_kind(EnvKind::Fallout);
+    let mut rng = EnvRng::seed_from_u64(3);
+    let mut c = Curriculum::paper(EnvKind::Fallout, 1);
+    for (stage, p_rad) in [(1usize, 0.0), (2, 0.25), (3, 0.5), (4, 0.75)] {
+        c.set_stage(stage);
+        let (mut with, mut steps) = (0, 0);
+        for _ in 0..400 {
+            env.reset(&mut rng, &[]);
+            let spec = c.sample_spec(&mut env);
+            for st in &spec.sequence.steps {
+                steps += 1;
+                with += usize::from(atoms(&st.avoid).iter().any(|p| p.name == "rad"));
+            }
+        }
+        let frac = with as f64 / steps as f64;
+        // Redrawing infeasible maps biases slightly towards no rad; allow for it.
+        assert!(
+            (frac - p_rad).abs() < 0.1,
+            "stage {}: {frac} vs {p_rad}",
+            stage + 1
+        );
+    }
+}
+
+#[test]
+fn feasibility_checker_rejects_walled_goals() {
+    let AnyEnv::Fallout(mut w) = AnyEnv::by_kind(EnvKind::Fallout) else {
+        unreachable!()
+    };
+    // A radiation wall at x = 10 cuts the grid in two.
+    let mut rad = [0.0f32; CELLS];
+    for y in 0..SIDE {
+        rad[y * SIDE + 10] = 0.9;
+    }
+    w.set_radiation(&rad);
+    w.set_agent(2 * SIDE + 2);
+    let spec = |reach: &str, avoid: &str| SequenceSpec {
+        sequence: proto::Sequence::new(vec![proto::ReachAvoid {
+            reach: BoolFormula::parse(reach).unwrap(),
+            avoid: BoolFormula::parse(avoid).unwrap(),
+        }]),
+        repeat_last: 0,
+    };
+    assert!(fallout_feasible(&w, &spec("loc(4,4)", "rad(0.5)")).is_ok());
+    assert!(fallout_feasible(&w, &spec("loc(14,4)", "rad(0.5)")).is_err());
+    // Without the threshold the wall can be crossed.
+    assert!(fallout_feasible(&w, &spec("loc(14,4)", "false")).is_ok());
+    // An avoided ring of cells around the goal blocks it too.
+    assert!(fallout_feasible(&w, &spec("loc(0,20)", "loc(1,20) | loc(0,19)")).is_err());
+    assert!(!w.task_feasible(&[4 * SIDE + 14], &[0.5]));
+    assert!(w.task_feasible(&[4 * SIDE + 4], &[0.5]));
+}

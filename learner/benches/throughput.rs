@@ -1,0 +1,225 @@
+//! Network throughput next to the machine's FLOP bound.
+//!
+//! `cargo bench -p learner --bench throughput` prints:
+//! - sgemm GFLOP/s (matrixmultiply, 4096×512×512, all cores) and burn-flex's matmul on the
+//!   same shape;
+//! - learner samples/s: one PPO minibatch step (forward, backward, global clip, Adam) on
+//!   32,768 XYZEnv samples with paper-size PlatoLTL networks, and the ratio of its dense FLOP
+//!   rate to sgemm's;
+//! - actor inference samples/s: the forward pass for a batch of environments, with the
+//!   sequence embeddings cached as actors do.
+
+use std::time::Instant;
+
+use learner::{Ppo, PpoConfig};
+use policy::burn::prelude::*;
+use policy::layers::{floats, ints, to_vec};
+use policy::{ActorCritic, EncodedTensors, Method, NetConfig, Sizes, TaskContext, encode, weights};
+use proto::{
+    ActionSpace, BoolFormula, Context, ObsSpace, PredicateSpec, Proposition, ReachAvoid, Sequence,
+    TrajectoryBatch,
+};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// sgemm on every core (matrixmultiply's threading; `MATMUL_NUM_THREADS` caps it).
+fn sgemm_gflops() -> f64 {
+    let (m, k, n) = (4096usize, 512usize, 512usize);
+    let a = vec![0.5f32; m * k];
+    let b = vec![0.25f32; k * n];
+    let mut c = vec![0f32; m * n];
+    let mut times = Vec::new();
+    for _ in 0..7 {
+        let t = Instant::now();
+        // SAFETY: the pointers and strides describe the three live, correctly sized buffers.
+        unsafe {
+            matrixmultiply::sgemm(
+                m,
+                k,
+                n,
+                1.0,
+                a.as_ptr(),
+                k as isize,
+                1,
+                b.as_ptr(),
+                n as isize,
+                1,
+                0.0,
+                c.as_mut_ptr(),
+                n as isize,
+                1,
+            );
+        }
+        times.push(t.elapsed().as_secs_f64());
+    }
+    std::hint::black_box(&c);
+    2.0 * (m * k * n) as f64 / median(times) / 1e9
+}
+
+fn burn_matmul_gflops() -> f64 {
+    let d = Device::flex();
+    let a = Tensor::<2>::ones([4096, 512], &d);
+    let b = Tensor::<2>::ones([512, 512], &d);
+    let mut times = Vec::new();
+    for _ in 0..7 {
+        let t = Instant::now();
+        let c = a.clone().matmul(b.clone());
+        std::hint::black_box(to_vec(c.slice([0..1, 0..1])));
+        times.push(t.elapsed().as_secs_f64());
+    }
+    2.0 * (4096.0 * 512.0 * 512.0) / median(times) / 1e9
+}
+
+fn xyz_config() -> NetConfig {
+    NetConfig {
+        method: Method::Plato,
+        obs: ObsSpace::Vector { dim: 3 },
+        action: ActionSpace::Continuous { dim: 3 },
+        predicates: vec![PredicateSpec::new("pos", 3)],
+        vocab: Vec::new(),
+        max_props: 10,
+        max_true: 1,
+        sizes: Sizes::default(),
+    }
+}
+
+/// Multiply-accumulates per sample of the dense layers (observation MLP, actor, critic, heads).
+fn dense_macs(c: &NetConfig) -> f64 {
+    let s = &c.sizes;
+    let mut macs = 0.0;
+    let mut prev = c.obs.len();
+    for &w in &s.obs_mlp {
+        macs += (prev * w) as f64;
+        prev = w;
+    }
+    let joint = prev + s.gru;
+    for _ in 0..2 {
+        let mut p = joint;
+        for &w in &s.actor_critic {
+            macs += (p * w) as f64;
+            p = w;
+        }
+    }
+    let h = *s.actor_critic.last().unwrap_or(&joint);
+    macs + (h * (3 + 3 + 1 + 1)) as f64
+}
+
+fn random_sequence(i: usize) -> Sequence {
+    let p = |j: usize| {
+        let x = ((i * 7 + j * 13) % 17) as f64 / 8.5 - 1.0;
+        Proposition::instance("pos", vec![x, -x * 0.5, 0.3])
+    };
+    let steps = (0..1 + i % 3)
+        .map(|j| ReachAvoid {
+            reach: BoolFormula::Prop(p(j)),
+            avoid: if j % 2 == 0 {
+                BoolFormula::False
+            } else {
+                BoolFormula::Prop(p(j + 5))
+            },
+        })
+        .collect();
+    Sequence::new(steps)
+}
+
+fn main() {
+    let one = sgemm_gflops();
+    let burn_mm = burn_matmul_gflops();
+    println!("sgemm 4096x512x512 (matrixmultiply): {one:.1} GFLOP/s");
+    println!("burn-flex matmul 4096x512x512:       {burn_mm:.1} GFLOP/s");
+
+    // Learner: one PPO minibatch step on 32,768 samples.
+    let net = xyz_config();
+    let n = 32_768;
+    let contexts: Vec<Context> = (0..2_000)
+        .map(|i| {
+            let sequence = random_sequence(i);
+            let props = sequence.propositions();
+            Context { sequence, props }
+        })
+        .collect();
+    let batch = TrajectoryBatch {
+        num_envs: 128,
+        num_steps: n / 128,
+        obs_len: 3,
+        action_width: 3,
+        obs: (0..n * 3)
+            .map(|i| ((i % 200) as f32 / 100.0) - 1.0)
+            .collect(),
+        actions: (0..n * 3).map(|i| ((i % 97) as f32 / 48.5) - 1.0).collect(),
+        took_eps: vec![false; n],
+        eps_allowed: vec![false; n],
+        log_probs: vec![-2.0; n],
+        values: vec![0.1; n],
+        rewards: (0..n)
+            .map(|i| if i % 50 == 0 { 1.0 } else { 0.0 })
+            .collect(),
+        dones: (0..n).map(|i| i % 50 == 0).collect(),
+        context_of: (0..n).map(|i| (i % contexts.len()) as u32).collect(),
+        contexts,
+        next_values: vec![0.0; 128],
+        ..TrajectoryBatch::default()
+    };
+    let ppo_config = PpoConfig {
+        num_envs: 128,
+        num_steps: n / 128,
+        epochs: 1,
+        minibatch_size: n,
+        ..PpoConfig::paper_continuous()
+    };
+    let mut ppo = Ppo::new(ppo_config, net.clone(), 1);
+    let mut times = Vec::new();
+    for _ in 0..3 {
+        let stats = ppo.update(std::slice::from_ref(&batch));
+        times.push(f64::from(stats.seconds));
+    }
+    let sps = n as f64 / median(times);
+    let macs = dense_macs(&net);
+    let train_gflops = sps * macs * 2.0 * 3.0 / 1e9;
+    println!(
+        "learner (PPO minibatch 32768, fwd+bwd+Adam, paper nets): {sps:.0} samples/s = {train_gflops:.1} GFLOP/s dense = {:.0}% of sgemm",
+        100.0 * train_gflops / one
+    );
+
+    // Actor inference with cached sequence embeddings.
+    let device = Device::flex();
+    let model: ActorCritic = weights::build(&net, &device);
+    for b in [128usize, 1024] {
+        let seqs: Vec<Sequence> = (0..16).map(random_sequence).collect();
+        let props: Vec<Vec<Proposition>> = seqs.iter().map(|s| s.propositions()).collect();
+        let ctxs: Vec<TaskContext<'_>> = seqs
+            .iter()
+            .zip(&props)
+            .map(|(s, p)| TaskContext {
+                sequence: s,
+                props: p,
+            })
+            .collect();
+        let enc = EncodedTensors::new(&net, &encode(&net, &ctxs), &device);
+        let emb = model.embed_sequences(&enc);
+        let ctx_of = ints((0..b as i64).map(|i| i % 16).collect(), &device);
+        let obs = floats(vec![0.1; b * 3], [b, 3], &device);
+        let mut times = Vec::new();
+        for _ in 0..20 {
+            let t = Instant::now();
+            let out =
+                model.forward_embedded(obs.clone(), emb.clone().select(0, ctx_of.clone()), None);
+            std::hint::black_box(to_vec(out.head));
+            times.push(t.elapsed().as_secs_f64());
+        }
+        let isps = b as f64 / median(times);
+        println!(
+            "actor inference (batch {b}): {isps:.0} samples/s = {:.1} GFLOP/s = {:.0}% of sgemm",
+            isps * macs * 2.0 / 1e9,
+            100.0 * isps * macs * 2.0 / 1e9 / one
+        );
+    }
+    println!(
+        "FLOP bound for XYZ training (≈{:.1} MFLOP/step: rollout + 5 epochs): {:.0} steps/s",
+        macs * 2.0 * 16.0 / 1e6,
+        one * 1e9 / (macs * 2.0 * 16.0)
+    );
+}

@@ -1,0 +1,180 @@
+//! Training configuration: PPO hyperparameters (the paper's Table 4 as defaults) and run
+//! settings, readable from TOML. `configs/<env>.toml` holds each environment's defaults.
+
+use serde::{Deserialize, Serialize};
+
+/// PPO hyperparameters (Table 4 of the paper).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoConfig {
+    /// Environments stepped in parallel ("number of processes").
+    pub num_envs: usize,
+    /// Steps per environment per update.
+    pub num_steps: usize,
+    pub epochs: usize,
+    /// Minibatch size ("batch size").
+    pub minibatch_size: usize,
+    pub gamma: f32,
+    pub gae_lambda: f32,
+    pub ent_coef: f32,
+    pub vf_coef: f32,
+    pub max_grad_norm: f32,
+    pub clip_coef: f32,
+    pub learning_rate: f64,
+    pub adam_eps: f32,
+    /// Total environment interactions.
+    pub total_steps: u64,
+    pub max_episode_length: usize,
+    /// Normalise advantages per minibatch (DeepLTL's PyTorch code does not).
+    pub norm_adv: bool,
+    /// Clip the value loss around the old values, as CleanRL does.
+    pub clip_vloss: bool,
+}
+
+impl PpoConfig {
+    /// Table 4, continuous environments (RGBZoneEnv, XYZEnv, XYXYEnv).
+    pub fn paper_continuous() -> Self {
+        PpoConfig {
+            num_envs: 128,
+            num_steps: 1024,
+            epochs: 5,
+            minibatch_size: 32768,
+            gamma: 0.998,
+            gae_lambda: 0.95,
+            ent_coef: 0.003,
+            vf_coef: 0.5,
+            max_grad_norm: 1.0,
+            clip_coef: 0.2,
+            learning_rate: 5e-4,
+            adam_eps: 1e-8,
+            total_steps: 100_000_000,
+            max_episode_length: 1000,
+            norm_adv: false,
+            clip_vloss: true,
+        }
+    }
+
+    /// Table 4, FalloutWorld.
+    pub fn paper_discrete() -> Self {
+        PpoConfig {
+            num_envs: 128,
+            num_steps: 512,
+            epochs: 4,
+            minibatch_size: 4096,
+            gamma: 0.993,
+            ent_coef: 0.03,
+            total_steps: 50_000_000,
+            max_episode_length: 300,
+            ..Self::paper_continuous()
+        }
+    }
+
+    /// The paper's values for an environment.
+    pub fn paper(env: &str) -> Self {
+        if env == "fallout" {
+            Self::paper_discrete()
+        } else {
+            Self::paper_continuous()
+        }
+    }
+
+    /// Transitions per update.
+    pub fn batch_size(&self) -> usize {
+        self.num_envs * self.num_steps
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("num_envs", self.num_envs),
+            ("num_steps", self.num_steps),
+            ("epochs", self.epochs),
+            ("minibatch_size", self.minibatch_size),
+        ];
+        for (name, v) in positive {
+            if v == 0 {
+                return Err(format!("ppo.{name} must be positive"));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
+            return Err("ppo.gamma and ppo.gae_lambda must lie in [0, 1]".into());
+        }
+        if !self.learning_rate.is_finite() || self.learning_rate <= 0.0 {
+            return Err("ppo.learning_rate must be positive".into());
+        }
+        Ok(())
+    }
+}
+
+/// A whole training configuration file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    pub ppo: PpoConfig,
+    /// Use the paper's layer sizes (`false`: small networks, for smoke runs).
+    #[serde(default = "yes")]
+    pub paper_networks: bool,
+    /// Actors in the embedded single-process run; environments are split among them.
+    #[serde(default = "one")]
+    pub num_actors: usize,
+    /// Checkpoint every this many updates.
+    #[serde(default = "ten")]
+    pub checkpoint_every: usize,
+}
+
+fn yes() -> bool {
+    true
+}
+fn one() -> usize {
+    1
+}
+fn ten() -> usize {
+    10
+}
+
+impl TrainConfig {
+    pub fn paper(env: &str) -> Self {
+        TrainConfig {
+            ppo: PpoConfig::paper(env),
+            paper_networks: true,
+            num_actors: 1,
+            checkpoint_every: 10,
+        }
+    }
+
+    /// Parses TOML, naming the problem on error.
+    pub fn from_toml(text: &str) -> Result<Self, String> {
+        let c: TrainConfig = toml::from_str(text).map_err(|e| format!("invalid config: {e}"))?;
+        c.ppo.validate()?;
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_configs_are_the_paper_defaults() {
+        for env in ["rgb_zone", "xyz", "xyxy", "fallout"] {
+            let text = std::fs::read_to_string(format!(
+                "{}/configs/{env}.toml",
+                env!("CARGO_MANIFEST_DIR")
+            ))
+            .unwrap();
+            assert_eq!(
+                TrainConfig::from_toml(&text).unwrap(),
+                TrainConfig::paper(env),
+                "{env}"
+            );
+        }
+        assert!(TrainConfig::from_toml("[ppo]\nnum_envs = 0").is_err());
+        let mut c = TrainConfig::paper("xyz");
+        c.ppo.num_envs = 0;
+        let text = toml::to_string(&c).unwrap();
+        assert!(
+            TrainConfig::from_toml(&text)
+                .unwrap_err()
+                .contains("num_envs")
+        );
+    }
+}

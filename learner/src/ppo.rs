@@ -1,0 +1,433 @@
+//! Proximal Policy Optimization: one update from trajectory batches to new, versioned weights.
+//!
+//! The update reads top to bottom like CleanRL's `ppo_continuous_action.py`: advantages by
+//! GAE, then epochs of shuffled minibatches, each with the clipped policy loss, the (clipped)
+//! value loss and the entropy bonus, a global gradient-norm clip, and an Adam step.
+
+use std::time::Instant;
+
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use burn::tensor::{Int, TensorData};
+use policy::burn;
+use policy::distribution::{
+    continuous_entropy, continuous_log_prob, discrete_entropy, discrete_log_prob, mask_logits,
+};
+use policy::layers::{floats, ints, to_vec};
+use policy::{ActorCritic, EncodedTensors, NetConfig, TaskContext, encode, weights};
+use proto::{ActionSpace, Context, TrajectoryBatch};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use rustc_hash::FxHashMap;
+
+use crate::config::PpoConfig;
+
+/// What one update did.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct UpdateStats {
+    pub version: u64,
+    pub samples: usize,
+    pub policy_loss: f32,
+    pub value_loss: f32,
+    pub entropy: f32,
+    pub approx_kl: f32,
+    pub clip_fraction: f32,
+    pub grad_norm: f32,
+    pub explained_variance: f32,
+    pub seconds: f32,
+}
+
+/// The learner's PPO state: network, optimizer and weights version.
+pub struct Ppo {
+    pub config: PpoConfig,
+    pub net: NetConfig,
+    pub model: ActorCritic,
+    optimizer: burn::optim::ModuleOptimizer,
+    pub version: u64,
+    device: Device,
+    rng: ChaCha8Rng,
+}
+
+/// All batches of an update, flattened, with contexts deduplicated.
+struct Rollout {
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    took_eps: Vec<bool>,
+    allowed: Vec<bool>,
+    log_probs: Vec<f32>,
+    values: Vec<f32>,
+    advantages: Vec<f32>,
+    returns: Vec<f32>,
+    context_of: Vec<usize>,
+    contexts: Vec<Context>,
+}
+
+/// Generalised advantage estimation over one batch (step-major, `dones[t]` ends the episode
+/// after step `t`). Returns (advantages, returns).
+pub fn gae(batch: &TrajectoryBatch, gamma: f32, lambda: f32) -> (Vec<f32>, Vec<f32>) {
+    let (t_max, n) = (batch.num_steps, batch.num_envs);
+    let mut adv = vec![0f32; t_max * n];
+    for e in 0..n {
+        let mut last = 0f32;
+        for t in (0..t_max).rev() {
+            let i = t * n + e;
+            let next_value = if t + 1 == t_max {
+                batch.next_values[e]
+            } else {
+                batch.values[i + n]
+            };
+            let nonterminal = if batch.dones[i] { 0.0 } else { 1.0 };
+            let delta = batch.rewards[i] + gamma * next_value * nonterminal - batch.values[i];
+            last = delta + gamma * lambda * nonterminal * last;
+            adv[i] = last;
+        }
+    }
+    let returns = adv.iter().zip(&batch.values).map(|(a, v)| a + v).collect();
+    (adv, returns)
+}
+
+/// Scales gradients so their global L2 norm is at most `max_norm`; returns the norm before.
+fn clip_grad_norm(model: &ActorCritic, grads: &mut GradientsParams, max_norm: f32) -> f32 {
+    struct Norm<'a> {
+        grads: &'a GradientsParams,
+        sq: f64,
+    }
+    impl ModuleVisitor for Norm<'_> {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            if let Some(g) = self.grads.get::<D>(param.id) {
+                self.sq += f64::from(to_vec(g.powf_scalar(2.0).sum())[0]);
+            }
+        }
+    }
+    struct Scale<'a> {
+        grads: &'a mut GradientsParams,
+        factor: f32,
+    }
+    impl ModuleVisitor for Scale<'_> {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            if let Some(g) = self.grads.remove::<D>(param.id) {
+                self.grads.register(param.id, g.mul_scalar(self.factor));
+            }
+        }
+    }
+    let mut n = Norm { grads, sq: 0.0 };
+    model.visit(&mut n);
+    let norm = n.sq.sqrt() as f32;
+    if norm > max_norm {
+        let factor = max_norm / (norm + 1e-6);
+        model.visit(&mut Scale { grads, factor });
+    }
+    norm
+}
+
+impl Ppo {
+    /// A new learner with freshly initialised weights (version 0). `seed` fixes the
+    /// initialisation and the minibatch order.
+    pub fn new(config: PpoConfig, net: NetConfig, seed: u64) -> Self {
+        let base = Device::flex();
+        base.seed(seed);
+        let device = base.autodiff();
+        let model = weights::build(&net, &device);
+        let optimizer = AdamConfig::new().with_epsilon(config.adam_eps).init();
+        Ppo {
+            config,
+            net,
+            model,
+            optimizer,
+            version: 0,
+            device,
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed),
+        }
+    }
+
+    /// The current weights as safetensors bytes.
+    pub fn weights(&self) -> Vec<u8> {
+        weights::to_bytes(&self.model, &self.net, self.version).unwrap_or_default()
+    }
+
+    /// Loads weights (and their version).
+    pub fn load_weights(&mut self, bytes: &[u8]) -> Result<(), weights::WeightsError> {
+        self.version = weights::load(&mut self.model, bytes)?;
+        Ok(())
+    }
+
+    /// The optimizer state, for checkpoints.
+    pub fn optimizer_state(&self) -> Result<Vec<u8>, String> {
+        self.optimizer
+            .into_bytes()
+            .map(|b| b.to_vec())
+            .map_err(|e| e.to_string())
+    }
+
+    pub fn load_optimizer_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let fresh = AdamConfig::new().with_epsilon(self.config.adam_eps).init();
+        self.optimizer = fresh
+            .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes.to_vec()))
+            .map_err(|e| e.to_string())?;
+        Ok(())
+    }
+
+    /// The minibatch RNG, for checkpoints.
+    pub fn rng(&self) -> &ChaCha8Rng {
+        &self.rng
+    }
+
+    pub fn set_rng(&mut self, rng: ChaCha8Rng) {
+        self.rng = rng;
+    }
+
+    fn flatten(&self, batches: &[TrajectoryBatch]) -> Rollout {
+        let mut r = Rollout {
+            obs: Vec::new(),
+            actions: Vec::new(),
+            took_eps: Vec::new(),
+            allowed: Vec::new(),
+            log_probs: Vec::new(),
+            values: Vec::new(),
+            advantages: Vec::new(),
+            returns: Vec::new(),
+            context_of: Vec::new(),
+            contexts: Vec::new(),
+        };
+        let mut ids: FxHashMap<Context, usize> = FxHashMap::default();
+        for b in batches {
+            let (adv, ret) = gae(b, self.config.gamma, self.config.gae_lambda);
+            let local: Vec<usize> = b
+                .contexts
+                .iter()
+                .map(|c| {
+                    let n = ids.len();
+                    *ids.entry(c.clone()).or_insert_with(|| {
+                        r.contexts.push(c.clone());
+                        n
+                    })
+                })
+                .collect();
+            r.obs.extend_from_slice(&b.obs);
+            r.actions.extend_from_slice(&b.actions);
+            r.took_eps.extend_from_slice(&b.took_eps);
+            r.allowed.extend_from_slice(&b.eps_allowed);
+            r.log_probs.extend_from_slice(&b.log_probs);
+            r.values.extend_from_slice(&b.values);
+            r.advantages.extend(adv);
+            r.returns.extend(ret);
+            r.context_of
+                .extend(b.context_of.iter().map(|&c| local[c as usize]));
+        }
+        r
+    }
+
+    /// One PPO update on the given batches; returns the statistics. The new weights are
+    /// [`Ppo::weights`], at version [`Ppo::version`] (incremented).
+    pub fn update(&mut self, batches: &[TrajectoryBatch]) -> UpdateStats {
+        let start = Instant::now();
+        let c = self.config.clone();
+        let data = self.flatten(batches);
+        let n = data.values.len();
+        let obs_len = self.net.obs.len();
+        let width = self.net.action.width();
+        let discrete = matches!(self.net.action, ActionSpace::Discrete { .. });
+        let eps_index = match self.net.action {
+            ActionSpace::Discrete { n } => n as f32,
+            ActionSpace::Continuous { .. } => 0.0,
+        };
+        let mb = c.minibatch_size.min(n).max(1);
+        let mut order: Vec<usize> = (0..n).collect();
+        let (mut sum_pg, mut sum_v, mut sum_ent, mut sum_kl, mut sum_clip, mut sum_norm, mut steps) =
+            (0f32, 0f32, 0f32, 0f32, 0f32, 0f32, 0f32);
+
+        for _epoch in 0..c.epochs {
+            order.shuffle(&mut self.rng);
+            for chunk in order.chunks(mb) {
+                // Gather the minibatch; contexts are encoded once each.
+                let m = chunk.len();
+                let mut local: FxHashMap<usize, usize> = FxHashMap::default();
+                let mut used: Vec<usize> = Vec::new();
+                let ctx_of: Vec<i64> = chunk
+                    .iter()
+                    .map(|&i| {
+                        let g = data.context_of[i];
+                        *local.entry(g).or_insert_with(|| {
+                            used.push(g);
+                            used.len() - 1
+                        }) as i64
+                    })
+                    .collect();
+                let contexts: Vec<TaskContext<'_>> = used
+                    .iter()
+                    .map(|&g| TaskContext {
+                        sequence: &data.contexts[g].sequence,
+                        props: &data.contexts[g].props,
+                    })
+                    .collect();
+                let enc =
+                    EncodedTensors::new(&self.net, &encode(&self.net, &contexts), &self.device);
+                let mut obs = Vec::with_capacity(m * obs_len);
+                let mut acts = Vec::with_capacity(m * width);
+                for &i in chunk {
+                    obs.extend_from_slice(&data.obs[i * obs_len..(i + 1) * obs_len]);
+                    acts.extend_from_slice(&data.actions[i * width..(i + 1) * width]);
+                }
+                let pick = |v: &Vec<f32>| chunk.iter().map(|&i| v[i]).collect::<Vec<f32>>();
+                let mask =
+                    |v: &Vec<bool>| chunk.iter().map(|&i| f32::from(v[i])).collect::<Vec<f32>>();
+                let mut adv = pick(&data.advantages);
+                if c.norm_adv && m > 1 {
+                    let mean = adv.iter().sum::<f32>() / m as f32;
+                    let var = adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>() / (m - 1) as f32;
+                    let std = var.sqrt() + 1e-8;
+                    adv.iter_mut().for_each(|a| *a = (*a - mean) / std);
+                }
+                let dev = &self.device;
+                let obs_t = floats(obs, [m, obs_len], dev);
+                let took_t = floats(mask(&data.took_eps), [m, 1], dev);
+                let allowed_t = floats(mask(&data.allowed), [m, 1], dev);
+                let old_lp = floats(pick(&data.log_probs), [m], dev);
+                let adv_t = floats(adv, [m], dev);
+                let ret_t = floats(pick(&data.returns), [m], dev);
+                let old_v = floats(pick(&data.values), [m], dev);
+
+                // New log-probabilities, entropies and values.
+                let out = self.model.forward(obs_t, &enc, ints(ctx_of, dev));
+                let (new_lp, entropy) = if discrete {
+                    let idx: Vec<i64> = chunk
+                        .iter()
+                        .map(|&i| {
+                            if data.took_eps[i] {
+                                eps_index as i64
+                            } else {
+                                data.actions[i * width] as i64
+                            }
+                        })
+                        .collect();
+                    let idx = Tensor::<2, Int>::from_data(TensorData::new(idx, [m, 1]), dev);
+                    let masked = mask_logits(out.head, allowed_t);
+                    (
+                        discrete_log_prob(masked.clone(), idx),
+                        discrete_entropy(masked),
+                    )
+                } else {
+                    let (std, eps) = match (out.std, out.eps_logit) {
+                        (Some(s), Some(e)) => (s, e),
+                        _ => unreachable!("continuous heads"),
+                    };
+                    let a_t = floats(acts, [m, width], dev);
+                    (
+                        continuous_log_prob(
+                            out.head,
+                            std.clone(),
+                            eps.clone(),
+                            a_t,
+                            took_t,
+                            allowed_t.clone(),
+                        ),
+                        continuous_entropy(std, eps, allowed_t),
+                    )
+                };
+                let log_ratio = new_lp - old_lp;
+                let ratio = log_ratio.clone().exp();
+
+                // Clipped surrogate objective.
+                let pg1 = adv_t.clone().neg() * ratio.clone();
+                let pg2 = adv_t.neg() * ratio.clone().clamp(1.0 - c.clip_coef, 1.0 + c.clip_coef);
+                let pg_loss = pg1.max_pair(pg2).mean();
+
+                // Value loss, clipped around the old values.
+                let new_v = out.value;
+                let v_loss = if c.clip_vloss {
+                    let unclipped = (new_v.clone() - ret_t.clone()).powf_scalar(2.0);
+                    let clipped_v =
+                        old_v.clone() + (new_v - old_v).clamp(-c.clip_coef, c.clip_coef);
+                    let clipped = (clipped_v - ret_t).powf_scalar(2.0);
+                    unclipped.max_pair(clipped).mean().mul_scalar(0.5)
+                } else {
+                    (new_v - ret_t).powf_scalar(2.0).mean().mul_scalar(0.5)
+                };
+                let ent = entropy.mean();
+                let loss = pg_loss.clone() - ent.clone().mul_scalar(c.ent_coef)
+                    + v_loss.clone().mul_scalar(c.vf_coef);
+
+                // Backward, global gradient-norm clip, Adam.
+                let mut grads = GradientsParams::from_grads(loss.backward(), &self.model);
+                let norm = clip_grad_norm(&self.model, &mut grads, c.max_grad_norm);
+                self.model = self
+                    .optimizer
+                    .step(c.learning_rate, self.model.clone(), grads);
+
+                let approx_kl = ((ratio.clone() - 1.0) - log_ratio).mean();
+                let clipped = (ratio - 1.0).abs().greater_elem(c.clip_coef).float().mean();
+                sum_pg += to_vec(pg_loss)[0];
+                sum_v += to_vec(v_loss)[0];
+                sum_ent += to_vec(ent)[0];
+                sum_kl += to_vec(approx_kl)[0];
+                sum_clip += to_vec(clipped)[0];
+                sum_norm += norm;
+                steps += 1.0;
+            }
+        }
+        self.version += 1;
+        let var = |v: &[f32]| {
+            let mean = v.iter().sum::<f32>() / v.len().max(1) as f32;
+            v.iter().map(|x| (x - mean).powi(2)).sum::<f32>() / v.len().max(1) as f32
+        };
+        let resid: Vec<f32> = data
+            .returns
+            .iter()
+            .zip(&data.values)
+            .map(|(r, v)| r - v)
+            .collect();
+        let var_ret = var(&data.returns);
+        UpdateStats {
+            version: self.version,
+            samples: n,
+            policy_loss: sum_pg / steps,
+            value_loss: sum_v / steps,
+            entropy: sum_ent / steps,
+            approx_kl: sum_kl / steps,
+            clip_fraction: sum_clip / steps,
+            grad_norm: sum_norm / steps,
+            explained_variance: if var_ret > 0.0 {
+                1.0 - var(&resid) / var_ret
+            } else {
+                0.0
+            },
+            seconds: start.elapsed().as_secs_f32(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gae_matches_a_hand_rollout() {
+        // One env, three steps, episode ends after step 1.
+        let b = TrajectoryBatch {
+            num_envs: 1,
+            num_steps: 3,
+            rewards: vec![1.0, 0.0, 2.0],
+            values: vec![0.5, 0.25, 1.0],
+            dones: vec![false, true, false],
+            next_values: vec![3.0],
+            ..TrajectoryBatch::default()
+        };
+        let (g, l) = (0.9f32, 0.8f32);
+        let (adv, ret) = gae(&b, g, l);
+        let d2 = 2.0 + g * 3.0 - 1.0;
+        let d1 = 0.0 - 0.25; // terminal: no bootstrap
+        let d0 = 1.0 + g * 0.25 - 0.5;
+        let want = [d0 + g * l * d1, d1, d2];
+        for i in 0..3 {
+            assert!(
+                (adv[i] - want[i]).abs() < 1e-6,
+                "{i}: {} vs {}",
+                adv[i],
+                want[i]
+            );
+            assert!((ret[i] - (want[i] + b.values[i])).abs() < 1e-6);
+        }
+    }
+}

@@ -1,0 +1,154 @@
+//! The actor-critic: observation and sequence embeddings, concatenated, into an actor MLP and
+//! a critic MLP ([512, 512], ReLU). Orthogonal initialisation with zero biases; the actor's
+//! output layers use gain 0.01 and the critic's 1, as in CleanRL.
+
+use burn::module::Module;
+use burn::nn::Linear;
+use burn::prelude::*;
+use burn::tensor::Int;
+use burn::tensor::activation::{softplus, tanh};
+use proto::ActionSpace;
+
+use crate::config::{Method, NetConfig};
+use crate::layers::{Mlp, linear};
+use crate::observation::ObservationModule;
+use crate::sequence::{EncodedTensors, SequenceModule};
+
+/// The policy network of any method.
+#[derive(Module, Debug)]
+pub struct ActorCritic {
+    pub sequence: SequenceModule,
+    pub observation: ObservationModule,
+    /// SIAMS: task parameters → FiLM scale and offset of the observation embedding.
+    pub film: Option<Mlp>,
+    pub actor: Mlp,
+    /// Continuous: mean (tanh) and standard deviation (softplus); discrete: the logits of the
+    /// actions and ε.
+    pub head: Linear,
+    pub std_head: Option<Linear>,
+    /// Continuous: the ε logit.
+    pub eps_head: Option<Linear>,
+    pub critic: Mlp,
+    pub action_dim: usize,
+}
+
+/// Distribution parameters and values for a batch.
+pub struct PolicyOutput {
+    /// Continuous: `[B, A]`. Discrete: the unmasked logits `[B, n+1]`.
+    pub head: Tensor<2>,
+    /// Continuous only: `[B, A]`.
+    pub std: Option<Tensor<2>>,
+    /// Continuous only: `[B, 1]`.
+    pub eps_logit: Option<Tensor<2>>,
+    /// `[B]`
+    pub value: Tensor<1>,
+}
+
+impl ActorCritic {
+    pub fn new(config: &NetConfig, device: &Device) -> Self {
+        let s = &config.sizes;
+        let gain = 2f64.sqrt();
+        let sequence = SequenceModule::new(config, device);
+        let observation = ObservationModule::new(config, device);
+        let obs_dim = observation.out_dim;
+        let film = (config.method == Method::Siams).then(|| {
+            Mlp::new(
+                &[config.task_params_len().max(1), s.film_hidden, 2 * obs_dim],
+                false,
+                gain,
+                device,
+            )
+        });
+        let joint = obs_dim + s.gru;
+        let mut sizes = vec![joint];
+        sizes.extend(&s.actor_critic);
+        let actor = Mlp::new(&sizes, true, gain, device);
+        let critic_body = Mlp::new(&sizes, true, gain, device);
+        let hidden = *sizes.last().unwrap_or(&joint);
+        let mut critic = critic_body;
+        critic.layers.push(linear(hidden, 1, 1.0, device));
+        critic.relu_out = false;
+        let (head, std_head, eps_head, action_dim) = match config.action {
+            ActionSpace::Continuous { dim } => (
+                linear(hidden, dim, 0.01, device),
+                Some(linear(hidden, dim, 0.01, device)),
+                Some(linear(hidden, 1, 0.01, device)),
+                dim,
+            ),
+            ActionSpace::Discrete { n } => (linear(hidden, n + 1, 0.01, device), None, None, n),
+        };
+        ActorCritic {
+            sequence,
+            observation,
+            film,
+            actor,
+            head,
+            std_head,
+            eps_head,
+            critic,
+            action_dim,
+        }
+    }
+
+    /// The sequence embedding of each context: `[contexts, gru]`.
+    pub fn embed_sequences(&self, enc: &EncodedTensors) -> Tensor<2> {
+        self.sequence.forward(enc)
+    }
+
+    /// Runs the network on `obs` `[B, obs_len]`, sample `i` conditioned on context
+    /// `context_of[i]`.
+    pub fn forward(
+        &self,
+        obs: Tensor<2>,
+        enc: &EncodedTensors,
+        context_of: Tensor<1, Int>,
+    ) -> PolicyOutput {
+        let seq = self.embed_sequences(enc).select(0, context_of.clone());
+        self.forward_embedded(
+            obs,
+            seq,
+            enc.task_params.clone().map(|p| p.select(0, context_of)),
+        )
+    }
+
+    /// Like [`ActorCritic::forward`], with the per-sample sequence embeddings `[B, gru]` and task
+    /// parameters given.
+    pub fn forward_embedded(
+        &self,
+        obs: Tensor<2>,
+        seq: Tensor<2>,
+        params: Option<Tensor<2>>,
+    ) -> PolicyOutput {
+        let appended = if self.film.is_none() {
+            params.clone()
+        } else {
+            None
+        };
+        let mut o = self.observation.forward(obs, appended);
+        if let (Some(film), Some(p)) = (&self.film, params) {
+            let d = o.dims()[1];
+            let b = o.dims()[0];
+            let gb = film.forward(p);
+            let gamma = gb.clone().slice([0..b, 0..d]);
+            let beta = gb.slice([0..b, d..2 * d]);
+            o = o.clone() * gamma.add_scalar(1.0) + beta;
+        }
+        let x = Tensor::cat(vec![o, seq], 1);
+        let h = self.actor.forward(x.clone());
+        let value = self.critic.forward(x).squeeze_dim(1);
+        match (&self.std_head, &self.eps_head) {
+            (Some(sh), Some(eh)) => PolicyOutput {
+                head: tanh(self.head.forward(h.clone())),
+                std: Some(softplus(sh.forward(h.clone()), 1.0).add_scalar(1e-4)),
+                eps_logit: Some(eh.forward(h)),
+                value,
+            },
+            _ => PolicyOutput {
+                head: self.head.forward(h),
+                std: None,
+                eps_logit: None,
+                value,
+            },
+        }
+    }
+}

@@ -1,0 +1,205 @@
+//! Observation modules (the paper's Appendix "Training Hyperparameters"):
+//! - vectors (XYZEnv, XYXYEnv): an MLP, [256, 256] then 256;
+//! - LiDAR (RGBZoneEnv): a 1-D CNN with [32, 64] channels, kernel 5, stride 1, circular padding
+//!   and average-pooling 2 after each convolution, plus a linear 64 for proprioception, then a
+//!   linear 512;
+//! - grids (FalloutWorld): a 2-D CNN with [16, 32, 32, 64] channels, 5×5 stride 2 first, then
+//!   3×3 stride 1, no padding.
+//!
+//! ReLU throughout. The naive baselines append the task's parameters to the MLP input (vectors),
+//! the proprioception input (LiDAR) or the flattened convolution output (grids).
+
+use burn::module::Module;
+use burn::nn::conv::{Conv1d, Conv1dConfig, Conv2d, Conv2dConfig};
+use burn::nn::pool::{AvgPool1d, AvgPool1dConfig};
+use burn::nn::{Initializer, PaddingConfig1d, PaddingConfig2d};
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+use proto::ObsSpace;
+
+use crate::config::NetConfig;
+use crate::layers::{Mlp, linear};
+
+#[derive(Module, Debug)]
+pub struct ObservationModule {
+    pub mlp: Option<Mlp>,
+    pub convs1d: Vec<Conv1d>,
+    pub pool: Option<AvgPool1d>,
+    pub proprio: Option<burn::nn::Linear>,
+    pub convs2d: Vec<Conv2d>,
+    pub head: Option<burn::nn::Linear>,
+    /// Layout of the flat observation.
+    pub bins: usize,
+    pub channels: usize,
+    pub proprio_len: usize,
+    pub height: usize,
+    pub width: usize,
+    pub out_dim: usize,
+}
+
+fn conv_out(len: usize, kernel: usize, stride: usize) -> usize {
+    (len - kernel) / stride + 1
+}
+
+impl ObservationModule {
+    pub fn new(config: &NetConfig, device: &Device) -> Self {
+        let s = &config.sizes;
+        let gain = 2f64.sqrt();
+        let extra = if config.method.appends_params() {
+            config.task_params_len()
+        } else {
+            0
+        };
+        let init = Initializer::Orthogonal { gain };
+        let empty = ObservationModule {
+            mlp: None,
+            convs1d: Vec::new(),
+            pool: None,
+            proprio: None,
+            convs2d: Vec::new(),
+            head: None,
+            bins: 0,
+            channels: 0,
+            proprio_len: 0,
+            height: 0,
+            width: 0,
+            out_dim: 0,
+        };
+        match config.obs {
+            ObsSpace::Vector { dim } => {
+                let mut sizes = vec![dim + extra];
+                sizes.extend(&s.obs_mlp);
+                let mlp = Mlp::new(&sizes, true, gain, device);
+                ObservationModule {
+                    out_dim: mlp.out_dim(),
+                    mlp: Some(mlp),
+                    ..empty
+                }
+            }
+            ObsSpace::Lidar {
+                bins,
+                channels,
+                proprio,
+            } => {
+                let mut c_in = channels;
+                let mut len = bins;
+                let mut convs = Vec::new();
+                for &c in &s.lidar_channels {
+                    // Circular padding is applied by hand before each convolution.
+                    let mut conv = Conv1dConfig::new(c_in, c, 5)
+                        .with_padding(PaddingConfig1d::Valid)
+                        .init(device);
+                    conv.weight = init.init_with([c, c_in, 5], Some(c_in * 5), Some(c * 5), device);
+                    conv.bias = Some(Initializer::Zeros.init([c], device));
+                    convs.push(conv);
+                    c_in = c;
+                    len /= 2;
+                }
+                let flat = c_in * len;
+                let proprio_layer = linear(proprio + extra, s.lidar_proprio, gain, device);
+                let head = linear(flat + s.lidar_proprio, s.lidar_out, gain, device);
+                ObservationModule {
+                    convs1d: convs,
+                    pool: Some(AvgPool1dConfig::new(2).with_stride(2).init()),
+                    proprio: Some(proprio_layer),
+                    head: Some(head),
+                    bins,
+                    channels,
+                    proprio_len: proprio,
+                    out_dim: s.lidar_out,
+                    ..empty
+                }
+            }
+            ObsSpace::Grid {
+                channels,
+                height,
+                width,
+            } => {
+                let mut convs = Vec::new();
+                let (mut h, mut w, mut c_in) = (height, width, channels);
+                for (i, &c) in s.grid_channels.iter().enumerate() {
+                    let (k, stride) = if i == 0 { (5, 2) } else { (3, 1) };
+                    let mut conv = Conv2dConfig::new([c_in, c], [k, k])
+                        .with_stride([stride, stride])
+                        .with_padding(PaddingConfig2d::Valid)
+                        .init(device);
+                    conv.weight = init.init_with(
+                        [c, c_in, k, k],
+                        Some(c_in * k * k),
+                        Some(c * k * k),
+                        device,
+                    );
+                    conv.bias = Some(Initializer::Zeros.init([c], device));
+                    convs.push(conv);
+                    h = conv_out(h, k, stride);
+                    w = conv_out(w, k, stride);
+                    c_in = c;
+                }
+                ObservationModule {
+                    convs2d: convs,
+                    channels,
+                    height,
+                    width,
+                    out_dim: c_in * h * w + extra,
+                    ..empty
+                }
+            }
+        }
+    }
+
+    /// `obs`: `[batch, obs_len]`; `params`: the appended task parameters per sample, if any.
+    pub fn forward(&self, obs: Tensor<2>, params: Option<Tensor<2>>) -> Tensor<2> {
+        let [b, _] = obs.dims();
+        if let Some(mlp) = &self.mlp {
+            let x = match params {
+                Some(p) => Tensor::cat(vec![obs, p], 1),
+                None => obs,
+            };
+            return mlp.forward(x);
+        }
+        if !self.convs1d.is_empty() {
+            let n_lidar = self.bins * self.channels;
+            let lidar =
+                obs.clone()
+                    .slice([0..b, 0..n_lidar])
+                    .reshape([b, self.channels, self.bins]);
+            let mut x = lidar;
+            for conv in &self.convs1d {
+                let len = x.dims()[2];
+                // Circular padding by 2 on each side for kernel 5.
+                let left = x.clone().slice([0..b, 0..x.dims()[1], len - 2..len]);
+                let right = x.clone().slice([0..b, 0..x.dims()[1], 0..2]);
+                x = Tensor::cat(vec![left, x, right], 2);
+                x = relu(conv.forward(x));
+                if let Some(pool) = &self.pool {
+                    x = pool.forward(x);
+                }
+            }
+            let [_, c, l] = x.dims();
+            let flat = x.reshape([b, c * l]);
+            let mut prop = obs.slice([0..b, n_lidar..n_lidar + self.proprio_len]);
+            if let Some(p) = params {
+                prop = Tensor::cat(vec![prop, p], 1);
+            }
+            let prop = match &self.proprio {
+                Some(l) => relu(l.forward(prop)),
+                None => prop,
+            };
+            let joined = Tensor::cat(vec![flat, prop], 1);
+            return match &self.head {
+                Some(h) => relu(h.forward(joined)),
+                None => joined,
+            };
+        }
+        let mut x = obs.reshape([b, self.channels, self.height, self.width]);
+        for conv in &self.convs2d {
+            x = relu(conv.forward(x));
+        }
+        let [_, c, h, w] = x.dims();
+        let flat = x.reshape([b, c * h * w]);
+        match params {
+            Some(p) => Tensor::cat(vec![flat, p], 1),
+            None => flat,
+        }
+    }
+}

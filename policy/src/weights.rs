@@ -1,0 +1,167 @@
+//! Weights as safetensors, with a version, and stable parameter identities.
+//!
+//! Parameters get identities derived from their module path, so a network rebuilt from the
+//! same configuration has the same ids: optimizer state saved against them (a checkpoint)
+//! applies to the rebuilt network, and weights load by name.
+
+use burn::module::{Module, ModuleMapper, Param, ParamId};
+use burn::prelude::*;
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+
+use crate::config::NetConfig;
+use crate::model::ActorCritic;
+
+/// Metadata key holding the weights version.
+pub const VERSION_KEY: &str = "platoltl.version";
+/// Metadata key holding the network configuration (JSON).
+pub const CONFIG_KEY: &str = "platoltl.config";
+
+/// 64-bit FNV-1a, a fixed hash so ids do not depend on the process.
+fn fnv1a(s: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in s.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+struct StableIds {
+    path: Vec<String>,
+}
+
+impl StableIds {
+    fn id(&self) -> ParamId {
+        ParamId::from(fnv1a(&self.path.join(".")))
+    }
+}
+
+impl ModuleMapper for StableIds {
+    fn enter_module(&mut self, name: &str, _: &str) {
+        self.path.push(name.to_string());
+    }
+    fn exit_module(&mut self, _: &str, _: &str) {
+        self.path.pop();
+    }
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let (_, tensor, mapper) = param.consume();
+        Param::from_mapped_value(self.id(), tensor, mapper)
+    }
+}
+
+/// Gives every parameter the id of its module path.
+pub fn with_stable_ids<M: Module>(module: M) -> M {
+    module.map(&mut StableIds { path: Vec::new() })
+}
+
+/// A freshly initialised network with stable ids.
+pub fn build(config: &NetConfig, device: &Device) -> ActorCritic {
+    with_stable_ids(ActorCritic::new(config, device))
+}
+
+/// Why weights could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum WeightsError {
+    #[error("weights are not valid safetensors: {0}")]
+    Format(String),
+    #[error("weights do not fit the network: {0}")]
+    Mismatch(String),
+}
+
+/// Serialises weights with their version and the network configuration.
+pub fn to_bytes(
+    model: &ActorCritic,
+    config: &NetConfig,
+    version: u64,
+) -> Result<Vec<u8>, WeightsError> {
+    let config_json =
+        serde_json::to_string(config).map_err(|e| WeightsError::Format(e.to_string()))?;
+    let mut store = SafetensorsStore::from_bytes(None)
+        .metadata(VERSION_KEY, version.to_string())
+        .metadata(CONFIG_KEY, config_json);
+    model
+        .save_into(&mut store)
+        .map_err(|e| WeightsError::Format(e.to_string()))?;
+    store
+        .get_bytes()
+        .map_err(|e| WeightsError::Format(e.to_string()))
+}
+
+/// The version and configuration stored with weights, without loading them.
+pub fn read_header(bytes: &[u8]) -> Result<(u64, NetConfig), WeightsError> {
+    let (_, meta) = safetensors::SafeTensors::read_metadata(bytes)
+        .map_err(|e| WeightsError::Format(e.to_string()))?;
+    let meta = meta
+        .metadata()
+        .clone()
+        .ok_or_else(|| WeightsError::Format("no metadata".into()))?;
+    let version = meta
+        .get(VERSION_KEY)
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| WeightsError::Format(format!("no {VERSION_KEY}")))?;
+    let config = meta
+        .get(CONFIG_KEY)
+        .ok_or_else(|| WeightsError::Format(format!("no {CONFIG_KEY}")))
+        .and_then(|c| serde_json::from_str(c).map_err(|e| WeightsError::Format(e.to_string())))?;
+    Ok((version, config))
+}
+
+/// Loads weights into `model` (all parameters must be present and shaped alike); returns the
+/// version.
+pub fn load(model: &mut ActorCritic, bytes: &[u8]) -> Result<u64, WeightsError> {
+    let (version, _) = read_header(bytes)?;
+    let mut store = SafetensorsStore::from_bytes(Some(bytes.to_vec()));
+    let result = model
+        .load_from(&mut store)
+        .map_err(|e| WeightsError::Mismatch(e.to_string()))?;
+    if !result.missing.is_empty() {
+        return Err(WeightsError::Mismatch(format!(
+            "missing {:?}",
+            result.missing
+        )));
+    }
+    Ok(version)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Method, Sizes};
+    use crate::layers::to_vec;
+    use proto::{ActionSpace, ObsSpace, PredicateSpec};
+
+    #[test]
+    fn round_trip_keeps_values_ids_and_version() {
+        let device = Device::flex();
+        let config = NetConfig {
+            method: Method::Plato,
+            obs: ObsSpace::Vector { dim: 3 },
+            action: ActionSpace::Continuous { dim: 3 },
+            predicates: vec![PredicateSpec::new("pos", 3)],
+            vocab: vec![],
+            max_props: 4,
+            max_true: 1,
+            sizes: Sizes::tiny(),
+        };
+        let a = build(&config, &device);
+        let bytes = to_bytes(&a, &config, 42).unwrap();
+        let (v, c) = read_header(&bytes).unwrap();
+        assert_eq!((v, &c), (42, &config));
+        let mut b = build(&config, &device);
+        assert_eq!(a.head.weight.id, b.head.weight.id);
+        assert_ne!(to_vec(a.head.weight.val()), to_vec(b.head.weight.val()));
+        assert_eq!(load(&mut b, &bytes).unwrap(), 42);
+        assert_eq!(to_vec(a.head.weight.val()), to_vec(b.head.weight.val()));
+        assert_eq!(
+            to_vec(a.sequence.gru.update_gate.input_transform.weight.val()),
+            to_vec(b.sequence.gru.update_gate.input_transform.weight.val())
+        );
+        assert!(load(&mut b, b"not safetensors").is_err());
+        let other = NetConfig {
+            sizes: Sizes::default(),
+            ..config
+        };
+        let mut c = build(&other, &device);
+        assert!(load(&mut c, &bytes).is_err());
+    }
+}

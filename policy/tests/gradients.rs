@@ -1,0 +1,423 @@
+//! Finite-difference gradient checks, in f64, for every module: embeddings (predicate tokens,
+//! parameter embeddings, fusion, proposition and assignment tokens), GCN, GRU, the set network,
+//! the observation modules, the heads, and the mixed distribution's log-probability and
+//! entropy.
+//!
+//! Each check compares the directional derivative `⟨∇L, v⟩` from autodiff with the central
+//! difference `(L(θ + hv) − L(θ − hv)) / 2h` for random directions `v` restricted to one
+//! module's parameters.
+
+use std::collections::HashMap;
+use std::sync::Once;
+
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
+use burn::prelude::*;
+use burn::tensor::{Distribution, FloatDType, Int, TensorData};
+use policy::config::{Method, NetConfig, Sizes};
+use policy::distribution::{
+    continuous_entropy, continuous_log_prob, discrete_entropy, discrete_log_prob, mask_logits,
+};
+use policy::encode::{TaskContext, encode};
+use policy::{ActorCritic, EncodedTensors};
+use proto::{ActionSpace, BoolFormula, ObsSpace, PredicateSpec, Proposition, ReachAvoid, Sequence};
+
+static F64: Once = Once::new();
+
+fn device() -> Device {
+    F64.call_once(|| {
+        let mut d = Device::flex();
+        d.configure(FloatDType::F64)
+            .expect("f64 on the flex device");
+    });
+    let d = Device::flex();
+    d.seed(11);
+    d.autodiff()
+}
+
+fn seq(steps: &[(&str, &str)]) -> Sequence {
+    Sequence::new(
+        steps
+            .iter()
+            .map(|(r, a)| ReachAvoid {
+                reach: BoolFormula::parse(r).unwrap(),
+                avoid: BoolFormula::parse(a).unwrap(),
+            })
+            .collect(),
+    )
+}
+
+fn config(method: Method, obs: ObsSpace, action: ActionSpace) -> NetConfig {
+    NetConfig {
+        method,
+        obs,
+        action,
+        predicates: vec![PredicateSpec::new("pos", 3), PredicateSpec::new("rad", 1)],
+        vocab: vec![
+            Proposition::instance("pos", vec![0.1, 0.2, 0.3]),
+            Proposition::instance("pos", vec![-0.5, 0.0, 0.5]),
+            Proposition::instance("rad", vec![0.4]),
+        ],
+        max_props: 3,
+        max_true: 2,
+        sizes: Sizes::tiny(),
+    }
+}
+
+/// Collects parameter ids and shapes whose module path starts with `prefix`.
+struct Collect {
+    path: Vec<String>,
+    prefix: &'static str,
+    found: Vec<(ParamId, Vec<usize>)>,
+}
+
+impl ModuleVisitor for Collect {
+    fn enter_module(&mut self, name: &str, _: &str) {
+        self.path.push(name.to_string());
+    }
+    fn exit_module(&mut self, _: &str, _: &str) {
+        self.path.pop();
+    }
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if self.path.join(".").starts_with(self.prefix) {
+            self.found.push((param.id, param.val().dims().to_vec()));
+        }
+    }
+}
+
+/// Adds `h · v` to the parameters listed in `dirs`.
+struct Shift<'a> {
+    dirs: &'a HashMap<ParamId, Vec<f64>>,
+    h: f64,
+}
+
+impl ModuleMapper for Shift<'_> {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let Some(v) = self.dirs.get(&param.id) else {
+            return param;
+        };
+        let h = self.h;
+        param.map(|t| {
+            let dims: [usize; D] = t.dims();
+            let shift =
+                Tensor::<D>::from_data(TensorData::new(v.clone(), dims), &t.device()).mul_scalar(h);
+            (t.detach() + shift).detach()
+        })
+    }
+}
+
+fn scalar(t: Tensor<1>) -> f64 {
+    t.into_data().convert::<f64>().try_to_vec::<f64>().unwrap()[0]
+}
+
+/// The loss: fixed random weights against every output.
+fn loss(
+    model: &ActorCritic,
+    obs: &Tensor<2>,
+    enc: &EncodedTensors,
+    ctx: &Tensor<1, Int>,
+    weights: &[Tensor<2>],
+) -> Tensor<1> {
+    let out = model.forward(obs.clone(), enc, ctx.clone());
+    let mut total = (out.value.clone() * weights[0].clone().squeeze_dim(1)).sum();
+    total = total + (out.head.clone().tanh() * weights[1].clone()).sum();
+    if let Some(s) = out.std {
+        total = total + (s * weights[2].clone()).sum();
+    }
+    if let Some(e) = out.eps_logit {
+        total = total + (e.tanh() * weights[3].clone()).sum();
+    }
+    total
+}
+
+fn check(method: Method, obs: ObsSpace, action: ActionSpace, prefixes: &[&'static str]) {
+    let dev = device();
+    let cfg = config(method, obs, action);
+    let model = ActorCritic::new(&cfg, &dev);
+    let s1 = seq(&[
+        ("pos(0.1,0.2,0.3) | pos(0.7,0.1,0.0)", "rad(0.4)"),
+        ("EPSILON", "!pos(-0.5,0,0.5)"),
+    ]);
+    let s2 = seq(&[("pos(-0.5,0,0.5) & !rad(0.4)", "false")]);
+    let props = s1.propositions();
+    let contexts = [
+        TaskContext {
+            sequence: &s1,
+            props: &props,
+        },
+        TaskContext {
+            sequence: &s2,
+            props: &props,
+        },
+    ];
+    let enc = EncodedTensors::new(&cfg, &encode(&cfg, &contexts), &dev);
+    let b = 4;
+    let obs_t = Tensor::<2>::random([b, obs.len()], Distribution::Uniform(-1.0, 1.0), &dev);
+    let ctx = Tensor::<1, Int>::from_data(TensorData::new(vec![0i64, 1, 1, 0], [b]), &dev);
+    let width = model.head.weight.val().dims()[1];
+    let weights = vec![
+        Tensor::<2>::random([b, 1], Distribution::Normal(0.0, 1.0), &dev),
+        Tensor::<2>::random([b, width], Distribution::Normal(0.0, 1.0), &dev),
+        Tensor::<2>::random([b, width], Distribution::Normal(0.0, 1.0), &dev),
+        Tensor::<2>::random([b, 1], Distribution::Normal(0.0, 1.0), &dev),
+    ];
+    let l = loss(&model, &obs_t, &enc, &ctx, &weights);
+    let grads = l.backward();
+    let mut rng = 0x2545f4914f6cdd1du64;
+    let mut next = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for prefix in prefixes {
+        let mut c = Collect {
+            path: Vec::new(),
+            prefix,
+            found: Vec::new(),
+        };
+        model.visit(&mut c);
+        assert!(
+            !c.found.is_empty(),
+            "{method}: no parameters under {prefix}"
+        );
+        let mut dirs = HashMap::new();
+        let mut analytic = 0.0;
+        // Gradients of the parameters, read off the original model.
+        let mut grad_of: HashMap<ParamId, Vec<f64>> = HashMap::new();
+        struct Grads<'a> {
+            grads: &'a burn::tensor::Gradients,
+            out: &'a mut HashMap<ParamId, Vec<f64>>,
+        }
+        impl ModuleVisitor for Grads<'_> {
+            fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+                if let Some(g) = param.val().grad(self.grads) {
+                    self.out.insert(
+                        param.id,
+                        g.into_data().convert::<f64>().try_to_vec::<f64>().unwrap(),
+                    );
+                }
+            }
+        }
+        model.visit(&mut Grads {
+            grads: &grads,
+            out: &mut grad_of,
+        });
+        for (id, shape) in &c.found {
+            let n: usize = shape.iter().product();
+            let v: Vec<f64> = (0..n).map(|_| next()).collect();
+            if let Some(g) = grad_of.get(id) {
+                analytic += g.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>();
+            }
+            dirs.insert(*id, v);
+        }
+        let h = 1e-5;
+        let plus = model.clone().map(&mut Shift { dirs: &dirs, h });
+        let minus = model.clone().map(&mut Shift { dirs: &dirs, h: -h });
+        let fd = (scalar(loss(&plus, &obs_t, &enc, &ctx, &weights))
+            - scalar(loss(&minus, &obs_t, &enc, &ctx, &weights)))
+            / (2.0 * h);
+        let scale = analytic.abs().max(fd.abs()).max(1e-3);
+        assert!(
+            (analytic - fd).abs() / scale < 1e-4,
+            "{method} {prefix}: autodiff {analytic} vs finite difference {fd}"
+        );
+        assert!(
+            analytic.abs() > 1e-8,
+            "{method} {prefix}: zero gradient, the check is vacuous"
+        );
+    }
+}
+
+#[test]
+fn platoltl_embeddings_gcn_gru_and_heads() {
+    check(
+        Method::Plato,
+        ObsSpace::Vector { dim: 3 },
+        ActionSpace::Continuous { dim: 3 },
+        &[
+            "sequence.predicate_tokens",
+            "sequence.param_embeddings",
+            "sequence.fusions",
+            "sequence.ops",
+            "sequence.gcn",
+            "sequence.gru",
+            "observation",
+            "actor",
+            "head",
+            "std_head",
+            "eps_head",
+            "critic",
+        ],
+    );
+}
+
+#[test]
+fn ltlgnn_tokens_and_lidar() {
+    check(
+        Method::Ltlgnn,
+        ObsSpace::Lidar {
+            bins: 8,
+            channels: 5,
+            proprio: 3,
+        },
+        ActionSpace::Continuous { dim: 2 },
+        &[
+            "sequence.tokens",
+            "sequence.gcn",
+            "sequence.gru",
+            "observation.convs1d",
+            "observation.proprio",
+            "observation.head",
+        ],
+    );
+}
+
+#[test]
+fn deepltl_assignment_tokens_set_network_and_grid() {
+    check(
+        Method::Deepltl,
+        ObsSpace::Grid {
+            channels: 2,
+            height: 11,
+            width: 11,
+        },
+        ActionSpace::Discrete { n: 5 },
+        &[
+            "sequence.tokens",
+            "sequence.rho",
+            "sequence.gru",
+            "observation.convs2d",
+            "head",
+        ],
+    );
+}
+
+#[test]
+fn naive_baselines_and_film() {
+    check(
+        Method::LtlgnnNaive,
+        ObsSpace::Vector { dim: 4 },
+        ActionSpace::Continuous { dim: 4 },
+        &["sequence.tokens", "observation"],
+    );
+    check(
+        Method::DeepltlNaive,
+        ObsSpace::Vector { dim: 4 },
+        ActionSpace::Continuous { dim: 4 },
+        &["sequence.rho", "observation"],
+    );
+    check(
+        Method::Siams,
+        ObsSpace::Vector { dim: 3 },
+        ActionSpace::Continuous { dim: 3 },
+        &["film", "observation", "sequence.gcn"],
+    );
+}
+
+#[test]
+fn distribution_log_prob_and_entropy() {
+    let dev = device();
+    let b = 6;
+    let a = 3;
+    let mean = Tensor::<2>::random([b, a], Distribution::Uniform(-0.8, 0.8), &dev).require_grad();
+    let std = Tensor::<2>::random([b, a], Distribution::Uniform(0.3, 1.5), &dev).require_grad();
+    let logit = Tensor::<2>::random([b, 1], Distribution::Uniform(-2.0, 2.0), &dev).require_grad();
+    let actions = Tensor::<2>::random([b, a], Distribution::Uniform(-1.0, 1.0), &dev);
+    let took = Tensor::<2>::from_data(
+        TensorData::new(vec![0.0f64, 1.0, 0.0, 0.0, 1.0, 0.0], [b, 1]),
+        &dev,
+    );
+    let allowed = Tensor::<2>::from_data(
+        TensorData::new(vec![1.0f64, 1.0, 0.0, 1.0, 1.0, 0.0], [b, 1]),
+        &dev,
+    );
+    let f = |m: Tensor<2>, s: Tensor<2>, l: Tensor<2>| {
+        continuous_log_prob(
+            m,
+            s.clone(),
+            l.clone(),
+            actions.clone(),
+            took.clone(),
+            allowed.clone(),
+        )
+        .sum()
+            + continuous_entropy(s, l, allowed.clone())
+                .sum()
+                .mul_scalar(0.7)
+    };
+    let grads = f(mean.clone(), std.clone(), logit.clone()).backward();
+    let h = 1e-6;
+    for (which, t) in [("mean", &mean), ("std", &std), ("logit", &logit)] {
+        let g = t
+            .grad(&grads)
+            .unwrap()
+            .into_data()
+            .convert::<f64>()
+            .try_to_vec::<f64>()
+            .unwrap();
+        let dims = t.dims();
+        let n = dims[0] * dims[1];
+        for i in [0, n / 2, n - 1] {
+            let mut e = vec![0.0f64; n];
+            e[i] = h;
+            let d = Tensor::<2>::from_data(TensorData::new(e, dims), &dev);
+            let shifted = |sign: f64| {
+                let dd = d.clone().mul_scalar(sign);
+                let (m, s, l) = match which {
+                    "mean" => (
+                        mean.clone().detach() + dd,
+                        std.clone().detach(),
+                        logit.clone().detach(),
+                    ),
+                    "std" => (
+                        mean.clone().detach(),
+                        std.clone().detach() + dd,
+                        logit.clone().detach(),
+                    ),
+                    _ => (
+                        mean.clone().detach(),
+                        std.clone().detach(),
+                        logit.clone().detach() + dd,
+                    ),
+                };
+                scalar(f(m, s, l))
+            };
+            let fd = (shifted(1.0) - shifted(-1.0)) / (2.0 * h);
+            assert!(
+                (g[i] - fd).abs() < 1e-5 * (1.0 + fd.abs()),
+                "{which}[{i}]: {} vs {fd}",
+                g[i]
+            );
+        }
+    }
+    // Discrete: log-prob and entropy with the ε logit masked.
+    let logits = Tensor::<2>::random([b, 6], Distribution::Normal(0.0, 1.0), &dev).require_grad();
+    let acts =
+        Tensor::<2, Int>::from_data(TensorData::new(vec![5i64, 0, 2, 5, 1, 4], [b, 1]), &dev);
+    let g = |l: Tensor<2>| {
+        let m = mask_logits(l, allowed.clone());
+        discrete_log_prob(m.clone(), acts.clone()).sum() + discrete_entropy(m).sum()
+    };
+    // Samples 2 and 5 forbid ε; sample 0 took it where allowed.
+    let grads = g(logits.clone()).backward();
+    let gl = logits
+        .grad(&grads)
+        .unwrap()
+        .into_data()
+        .convert::<f64>()
+        .try_to_vec::<f64>()
+        .unwrap();
+    for i in [0, 7, 17, 35] {
+        let mut e = vec![0.0f64; b * 6];
+        e[i] = h;
+        let d = Tensor::<2>::from_data(TensorData::new(e, [b, 6]), &dev);
+        let fd = (scalar(g(logits.clone().detach() + d.clone()))
+            - scalar(g(logits.clone().detach() - d)))
+            / (2.0 * h);
+        assert!(
+            (gl[i] - fd).abs() < 1e-5 * (1.0 + fd.abs()),
+            "logits[{i}]: {} vs {fd}",
+            gl[i]
+        );
+    }
+}
