@@ -39,8 +39,8 @@ fn main() {
     let mut translate_ms = Vec::new();
     let mut seq_ms = Vec::new();
     println!(
-        "{:<7} {:>6} {:>6} {:>12} {:>16}",
-        "formula", "states", "eps", "translate ms", "sequences ms/st"
+        "{:<7} {:>6} {:>9} {:>6} {:>12} {:>16} {:>14}",
+        "formula", "states", "rabinizer", "eps", "translate ms", "sequences ms/st", "rabinizer ms"
     );
     for spec in &specs {
         let mut t = Vec::with_capacity(reps);
@@ -63,13 +63,16 @@ fn main() {
             s.push(start.elapsed().as_secs_f64() * 1e3 / ldba.num_states() as f64);
         }
         let (tm, sm) = (median(t), median(s));
+        let (rs, rt) = rabinizer(&spec.name);
         println!(
-            "{:<7} {:>6} {:>6} {:>12.3} {:>16.4}",
+            "{:<7} {:>6} {:>9} {:>6} {:>12.3} {:>16.4} {:>14.0}",
             spec.name,
             ldba.num_live_states(),
+            rs,
             ldba.num_epsilon(),
             tm,
-            sm
+            sm,
+            rt * 1e3
         );
         translate_ms.push(tm);
         seq_ms.push(sm);
