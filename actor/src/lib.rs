@@ -11,13 +11,17 @@
 //! - [`curriculum`]: the paper's Table 5 curricula as data, stage progression and fallback,
 //!   and the samplers that make tasks valid on a configuration;
 //! - [`vec_env`]: N environments stepped together into contiguous buffers;
+//! - [`collector`]: policy rollouts into trajectory batches for the learner;
+//! - [`evaluate`]: policies on LTL specifications, re-planning on LDBA state changes;
 //! - [`rollout`]: random-policy episodes as JSON lines, and the `--task` syntax;
 //! - [`render`]: trajectory pictures (PNG);
 //! - [`bench`]: environment throughput.
 
 pub mod bench;
+pub mod collector;
 pub mod curriculum;
 pub mod env;
+pub mod evaluate;
 pub mod propsets;
 pub mod render;
 pub mod rollout;

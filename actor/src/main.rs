@@ -67,6 +67,7 @@ impl EpisodeArgs {
                 fixed: self.fixed,
                 seed: self.seed,
             },
+            max_steps: None,
         }
     }
 

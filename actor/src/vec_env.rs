@@ -124,7 +124,7 @@ impl VecEnv {
         let space = proto_env.action_space();
         let obs_len = shape.len();
         let act_width = space.width();
-        let max_steps = proto_env.max_steps() as u32;
+        let max_steps = config.episode_steps() as u32;
         let rngs: Vec<EnvRng> = (0..n)
             .map(|i| {
                 let mut r = EnvRng::seed_from_u64(seed);

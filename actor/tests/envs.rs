@@ -506,9 +506,9 @@ proptest! {
                 let before = obs.clone();
                 env.step(&a, &mut obs);
                 prop_assert!(obs.iter().all(|x| (-1.0..=1.0).contains(x)));
-                // At most 0.04 per axis per step (actions clipped to [-1, 1]).
+                // At most 0.1 per axis per step (actions clipped to [-1, 1]).
                 if before.iter().any(|x| *x != 0.0) {
-                    prop_assert!(obs.iter().zip(&before).all(|(a, b)| (a - b).abs() <= 0.0400001));
+                    prop_assert!(obs.iter().zip(&before).all(|(a, b)| (a - b).abs() <= 0.1000001));
                 }
             }
         }

@@ -131,7 +131,27 @@ impl Default for Sizes {
 }
 
 impl Sizes {
-    /// Small networks for tests and smoke runs.
+    /// Small networks for smoke runs: fast, yet able to learn the first curriculum stages.
+    pub fn small() -> Self {
+        Sizes {
+            predicate_token: 8,
+            param_embedding: 8,
+            proposition: 16,
+            gcn_hidden: vec![32],
+            gcn_out: 16,
+            rho: vec![32],
+            gru: 32,
+            obs_mlp: vec![64, 64],
+            lidar_channels: vec![8, 16],
+            lidar_proprio: 16,
+            lidar_out: 64,
+            grid_channels: vec![8, 16],
+            actor_critic: vec![64, 64],
+            film_hidden: 32,
+        }
+    }
+
+    /// Tiny networks for gradient checks and unit tests.
     pub fn tiny() -> Self {
         Sizes {
             predicate_token: 4,

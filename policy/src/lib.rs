@@ -11,6 +11,7 @@
 pub mod config;
 pub mod distribution;
 pub mod encode;
+pub mod inference;
 pub mod layers;
 pub mod model;
 pub mod observation;

@@ -22,9 +22,9 @@ pub struct ActorCritic {
     /// SIAMS: task parameters → FiLM scale and offset of the observation embedding.
     pub film: Option<Mlp>,
     pub actor: Mlp,
-    /// Continuous: mean (tanh) and standard deviation (softplus); discrete: the logits of the
-    /// actions and ε.
+    /// Continuous: mean (tanh); discrete: the logits of the actions and ε.
     pub head: Linear,
+    /// Continuous: standard deviation, `softplus(tanh(·))`.
     pub std_head: Option<Linear>,
     /// Continuous: the ε logit.
     pub eps_head: Option<Linear>,
@@ -139,7 +139,9 @@ impl ActorCritic {
         match (&self.std_head, &self.eps_head) {
             (Some(sh), Some(eh)) => PolicyOutput {
                 head: tanh(self.head.forward(h.clone())),
-                std: Some(softplus(sh.forward(h.clone()), 1.0).add_scalar(1e-4)),
+                // The paper's actor: a tanh output layer for mean and standard deviation, the
+                // latter through a softplus, which bounds it to (0.31, 1.31).
+                std: Some(softplus(tanh(sh.forward(h.clone())), 1.0)),
                 eps_logit: Some(eh.forward(h)),
                 value,
             },

@@ -220,6 +220,9 @@ pub struct EnvConfig {
     pub kind: EnvKind,
     #[serde(default)]
     pub props: PropSetConfig,
+    /// Episode step cap, if not the environment's default (1000, or 300 for FalloutWorld).
+    #[serde(default)]
+    pub max_steps: Option<usize>,
 }
 
 impl EnvConfig {
@@ -227,7 +230,13 @@ impl EnvConfig {
         EnvConfig {
             kind,
             props: PropSetConfig::default(),
+            max_steps: None,
         }
+    }
+
+    /// The episode step cap.
+    pub fn episode_steps(&self) -> usize {
+        self.max_steps.unwrap_or_else(|| self.kind.max_steps())
     }
 }
 

@@ -2,11 +2,11 @@
 //! an abstraction of bimanual manipulation).
 //!
 //! Observation: both positions `[x₁, y₁, x₂, y₂]`. Action: both velocities, applied as
-//! `pᵢ ← clip(pᵢ + 0.04·aᵢ, −1, 1)`. `xy(x,y)` holds when either point is within
+//! `pᵢ ← clip(pᵢ + 0.1·aᵢ, −1, 1)`. `xy(x,y)` holds when either point is within
 //! `d = 0.14` of `(x, y)`, so two instances can hold together (conjunctions), three far-apart
 //! ones never.
 //!
-//! Constants the paper leaves open: as XYZEnv (step 0.04, walls, start at least 0.35 — the
+//! Constants the paper leaves open: as XYZEnv (step 0.1, walls, start at least 0.35 — the
 //! proposition spacing — from every position of the task when one is given).
 
 use automaton_service::Constraint;
@@ -35,7 +35,7 @@ impl Default for XyxyConfig {
     fn default() -> Self {
         XyxyConfig {
             radius: 0.14,
-            step: 0.04,
+            step: 0.1,
             start_clearance: 0.35,
         }
     }

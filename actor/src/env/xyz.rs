@@ -1,10 +1,12 @@
 //! XYZEnv: a point in `[−1, 1]³` (the paper's Appendix "Environments", after FlatWorld).
 //!
 //! Observation: the position (3 floats). Action: the velocity (3 floats in `[−1, 1]`), applied
-//! as `p ← clip(p + 0.04·a, −1, 1)`. `pos(x,y,z)` holds when `‖p − (x,y,z)‖ ≤ d = 0.2`.
+//! as `p ← clip(p + 0.1·a, −1, 1)`. `pos(x,y,z)` holds when `‖p − (x,y,z)‖ ≤ d = 0.2`.
 //!
-//! Constants the paper leaves open: the step 0.04 per unit action is FlatWorld's 0.08 scaled to
-//! a box half as wide (the diagonal takes 50 full-speed steps, against a 1000-step cap); the
+//! Constants the paper leaves open: the step 0.1 per unit action (the diagonal takes 35
+//! full-speed steps against a 1000-step cap, and a random walk covers the cube within an
+//! episode, so sparse rewards are found early; 0.1 is half the goal radius, so goals can still
+//! be entered and held precisely); the
 //! box is a wall (position clipped), not a violation, since the paper names none; the start is
 //! uniform in the cube, at least 0.5 from every position of the task when one is given.
 
@@ -34,7 +36,7 @@ impl Default for XyzConfig {
     fn default() -> Self {
         XyzConfig {
             radius: 0.2,
-            step: 0.04,
+            step: 0.1,
             start_clearance: 0.5,
         }
     }

@@ -1,0 +1,341 @@
+//! Evaluation on LTL specifications: the real LTL path of the paper's section
+//! "Evaluation-Time Policy Execution".
+//!
+//! Per episode: bind a template on a fresh reset, translate it to an LDBA under the
+//! environment's constraints, and at the start and whenever the LDBA state changes, extract
+//! the reach-avoid sequences from the state and condition the policy on the one with the
+//! highest critic value. The policy takes ε-jumps itself: the ε-action is offered when the
+//! chosen sequence's current reach is `EPSILON` (and the current assignment does not satisfy
+//! the next step's avoid), and it jumps to that sequence's next state.
+//!
+//! Finite specifications succeed at their first accepting transition; infinite ones count
+//! accepting visits to the step limit. Entering the sink is a violation.
+
+use automaton_service::{PathSequence, SequenceOptions, sequences};
+use policy::inference::InferencePolicy;
+use proto::{Context, Proposition};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rustc_hash::FxHashMap;
+use serde::Serialize;
+
+use crate::env::{AnyEnv, Env, EnvConfig, EnvRng, Probe, RawState};
+use crate::rollout::EpisodeTrace;
+use crate::tasks::{LtlTask, SpecKind, Status, Task, Template};
+use crate::vec_env::step_slot;
+
+/// How to evaluate.
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    pub env: EnvConfig,
+    /// Episodes per specification.
+    pub episodes: usize,
+    /// Episodes run side by side (one batched forward pass per step).
+    pub parallel: usize,
+    pub seed: u64,
+    /// Take the mean action (and ε when `p_ε > 0.7`) instead of sampling.
+    pub deterministic: bool,
+    /// Record the first episode's states for rendering.
+    pub trace_first: bool,
+}
+
+/// Results on one specification.
+#[derive(Clone, Debug, Serialize)]
+pub struct SpecResult {
+    pub name: String,
+    pub kind: SpecKind,
+    pub episodes: usize,
+    pub successes: usize,
+    pub violations: usize,
+    /// Success rate (finite) or share of episodes with at least one accepting visit.
+    pub success_rate: f64,
+    /// Mean steps of successful episodes (finite specifications).
+    pub mean_steps_success: Option<f64>,
+    /// Mean accepting visits per episode (infinite specifications).
+    pub mean_accepting_visits: f64,
+    /// Episodes whose template could not be bound or translated.
+    pub skipped: usize,
+    #[serde(skip)]
+    pub trace: Option<EpisodeTrace>,
+}
+
+struct Slot {
+    env: AnyEnv,
+    task: Task,
+    probes: Vec<Probe>,
+    truth: Vec<bool>,
+    obs: Vec<f32>,
+    props: Vec<Proposition>,
+    plans: FxHashMap<usize, Vec<PathSequence>>,
+    chosen: Option<PathSequence>,
+    context: Context,
+    steps: u32,
+    record: Option<(AnyEnv, Task, Vec<RawState>)>,
+}
+
+fn ltl(task: &mut Task) -> &mut LtlTask {
+    match &mut task.tracker {
+        crate::tasks::Tracker::Ltl(t) => t,
+        crate::tasks::Tracker::Sequence(_) => unreachable!("evaluation tasks are LTL tasks"),
+    }
+}
+
+fn ltl_ref(task: &Task) -> &LtlTask {
+    match &task.tracker {
+        crate::tasks::Tracker::Ltl(t) => t,
+        crate::tasks::Tracker::Sequence(_) => unreachable!("evaluation tasks are LTL tasks"),
+    }
+}
+
+impl Slot {
+    /// Whether the chosen sequence offers the ε-action now.
+    fn epsilon_allowed(&self) -> bool {
+        let Some(chosen) = &self.chosen else {
+            return false;
+        };
+        let steps = &chosen.sequence.steps;
+        let first_eps = steps.first().is_some_and(|s| s.reach.is_epsilon());
+        let atoms = ltl_ref(&self.task).propositions();
+        let truth = &self.truth;
+        let next_avoided = steps.get(1).is_some_and(|s| {
+            s.avoid
+                .eval(&mut |p| atoms.iter().position(|a| a == p).is_some_and(|i| truth[i]))
+        });
+        first_eps && !next_avoided
+    }
+}
+
+/// Chooses, for each slot that needs it, the sequence with the highest critic value.
+fn plan(policy: &mut InferencePolicy, slots: &mut [Slot], need: &[usize]) {
+    let opts = SequenceOptions::default();
+    let mut obs = Vec::new();
+    let mut contexts: Vec<Context> = Vec::new();
+    let mut owner: Vec<(usize, usize)> = Vec::new();
+    for &i in need {
+        let slot = &mut slots[i];
+        let state = ltl_ref(&slot.task).state();
+        if !slot.plans.contains_key(&state) {
+            let seqs = sequences(ltl(&mut slot.task).ldba_mut(), state, &opts);
+            slot.plans.insert(state, seqs);
+        }
+        for (k, s) in slot.plans[&state].iter().enumerate() {
+            obs.extend_from_slice(&slot.obs);
+            contexts.push(Context {
+                sequence: s.sequence.clone(),
+                props: slot.props.clone(),
+            });
+            owner.push((i, k));
+        }
+    }
+    if contexts.is_empty() {
+        for &i in need {
+            slots[i].chosen = None;
+            slots[i].context.sequence = proto::Sequence::default();
+        }
+        return;
+    }
+    let refs: Vec<&Context> = contexts.iter().collect();
+    let values = policy.values(&obs, &refs);
+    let mut best: FxHashMap<usize, (usize, f32)> = FxHashMap::default();
+    for (&(i, k), &v) in owner.iter().zip(&values) {
+        let e = best.entry(i).or_insert((k, f32::NEG_INFINITY));
+        if v > e.1 {
+            *e = (k, v);
+        }
+    }
+    for &i in need {
+        let slot = &mut slots[i];
+        let state = ltl_ref(&slot.task).state();
+        match best.get(&i) {
+            Some(&(k, _)) => {
+                let s = slot.plans[&state][k].clone();
+                let target = (s.transitions.first()).and_then(|t| match t {
+                    automaton_service::sequences::Transition::Epsilon { to } => Some(*to),
+                    _ => None,
+                });
+                ltl(&mut slot.task).set_epsilon_target(target);
+                slot.context.sequence = s.sequence.clone();
+                slot.chosen = Some(s);
+            }
+            None => {
+                slot.chosen = None;
+                slot.context.sequence = proto::Sequence::default();
+            }
+        }
+    }
+}
+
+/// Evaluates `policy` on one specification template.
+pub fn evaluate(
+    template: &Template,
+    policy: &mut InferencePolicy,
+    opts: &EvalOptions,
+) -> SpecResult {
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+    let mut env_rng = EnvRng::seed_from_u64(opts.seed ^ 0xe7a1);
+    let base = AnyEnv::new(&opts.env);
+    let max_steps = opts.env.episode_steps() as u32;
+    let width = base.action_space().width();
+    let obs_len = base.obs_shape().len();
+    let mut result = SpecResult {
+        name: template.name.clone(),
+        kind: template.kind,
+        episodes: 0,
+        successes: 0,
+        violations: 0,
+        success_rate: 0.0,
+        mean_steps_success: None,
+        mean_accepting_visits: 0.0,
+        skipped: 0,
+        trace: None,
+    };
+    let mut success_steps = Vec::new();
+    let mut visits_total = 0u64;
+    let mut started = 0usize;
+    let mut attempts = 0usize;
+    // Starts a new episode in a fresh slot, or None when the template cannot be bound.
+    let new_slot = |env_rng: &mut EnvRng, record: bool| -> Option<Slot> {
+        let mut env = base.clone();
+        env.reset(env_rng, &[]);
+        let inst = template.instantiate(&mut env, env_rng).ok()?;
+        let ldba = inst.translate().ok()?;
+        let task = Task::ltl(LtlTask::new(ldba));
+        let probes: Vec<Probe> = task.propositions().iter().map(|p| env.compile(p)).collect();
+        let mut truth = vec![false; probes.len()];
+        env.label(&probes, &mut truth);
+        let mut obs = vec![0.0; obs_len];
+        env.write_obs(&mut obs);
+        let record = record.then(|| (env.clone(), task.clone(), vec![env.raw_state()]));
+        Some(Slot {
+            props: inst.props.clone(),
+            context: Context {
+                sequence: proto::Sequence::default(),
+                props: inst.props,
+            },
+            env,
+            task,
+            probes,
+            truth,
+            obs,
+            plans: FxHashMap::default(),
+            chosen: None,
+            steps: 0,
+            record,
+        })
+    };
+    let mut slots: Vec<Slot> = Vec::new();
+    while slots.len() < opts.parallel.min(opts.episodes) && attempts < opts.episodes * 4 {
+        attempts += 1;
+        match new_slot(&mut env_rng, opts.trace_first && started == 0) {
+            Some(s) => {
+                slots.push(s);
+                started += 1;
+            }
+            None => result.skipped += 1,
+        }
+    }
+    let mut need: Vec<usize> = (0..slots.len()).collect();
+    let mut actions = vec![0f32; slots.len() * width];
+    while !slots.is_empty() {
+        plan(policy, &mut slots, &need);
+        need.clear();
+        let allowed: Vec<bool> = slots.iter().map(Slot::epsilon_allowed).collect();
+        let obs: Vec<f32> = slots.iter().flat_map(|s| s.obs.iter().copied()).collect();
+        let refs: Vec<&Context> = slots.iter().map(|s| &s.context).collect();
+        actions.resize(slots.len() * width, 0.0);
+        let choices = policy.act(
+            &obs,
+            &refs,
+            &allowed,
+            opts.deterministic,
+            &mut rng,
+            &mut actions,
+        );
+        let mut finished: Vec<usize> = Vec::new();
+        for (i, slot) in slots.iter_mut().enumerate() {
+            let eps = choices[i].epsilon && allowed[i];
+            let before = ltl_ref(&slot.task).state();
+            let p = step_slot(
+                &mut slot.env,
+                &mut slot.task,
+                &slot.probes,
+                &mut slot.truth,
+                &mut slot.obs,
+                &actions[i * width..(i + 1) * width],
+                eps,
+            );
+            slot.steps += 1;
+            if let Some((_, _, states)) = &mut slot.record {
+                states.push(slot.env.raw_state());
+            }
+            let after = ltl_ref(&slot.task).state();
+            let done = p.is_done() || slot.steps >= max_steps;
+            if done {
+                finished.push(i);
+                let visits = ltl_ref(&slot.task).accepting_visits();
+                let success = match template.kind {
+                    SpecKind::Infinite => visits > 0 && p.status != Status::Violation,
+                    _ => p.status == Status::Success,
+                };
+                result.episodes += 1;
+                visits_total += u64::from(visits);
+                if success {
+                    result.successes += 1;
+                    success_steps.push(f64::from(slot.steps));
+                }
+                if p.status == Status::Violation {
+                    result.violations += 1;
+                }
+                if let Some((start, task, states)) = slot.record.take() {
+                    result.trace = Some(EpisodeTrace {
+                        start,
+                        task,
+                        names: Vec::new(),
+                        states,
+                        status: p.status,
+                        ret: visits as f32,
+                    });
+                }
+            } else if before != after {
+                need.push(i);
+            }
+        }
+        // Replace finished slots with new episodes while any remain to start.
+        for &i in finished.iter().rev() {
+            let mut replacement = None;
+            while replacement.is_none() && started < opts.episodes && attempts < opts.episodes * 4 {
+                attempts += 1;
+                match new_slot(&mut env_rng, false) {
+                    Some(s) => {
+                        replacement = Some(s);
+                        started += 1;
+                    }
+                    None => result.skipped += 1,
+                }
+            }
+            match replacement {
+                Some(s) => {
+                    slots[i] = s;
+                    need.push(i);
+                }
+                None => {
+                    slots.swap_remove(i);
+                    // The slot moved into `i` keeps its plan; rename pending indices.
+                    let moved = slots.len();
+                    need.retain(|&j| j != i);
+                    for j in need.iter_mut() {
+                        if *j == moved {
+                            *j = i;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let n = result.episodes.max(1) as f64;
+    result.success_rate = result.successes as f64 / n;
+    result.mean_steps_success = (!success_steps.is_empty())
+        .then(|| success_steps.iter().sum::<f64>() / success_steps.len() as f64);
+    result.mean_accepting_visits = visits_total as f64 / n;
+    result
+}

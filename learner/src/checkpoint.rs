@@ -1,0 +1,98 @@
+//! Checkpoints: everything a run needs to continue exactly where it stopped.
+//!
+//! `RUN/checkpoint/` holds the weights (`weights.safetensors`, with their version), the Adam
+//! state (`optimizer.bpk`) and `state.json`: counters, the minibatch RNG and every actor's
+//! curriculum state. Actors' environments are reseeded from (seed, update) at each checkpoint
+//! boundary, in resumed and uninterrupted runs alike, so a resumed run reproduces the rest of
+//! the original one. A checkpoint is written to a temporary directory and renamed into place,
+//! so a crash mid-write leaves the previous one intact.
+
+use std::path::{Path, PathBuf};
+
+use actor::CurriculumState;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::config::TrainConfig;
+
+/// The run's counters and RNG states.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrainState {
+    pub env: String,
+    pub method: String,
+    pub seed: u64,
+    /// Updates done.
+    pub update: u64,
+    /// Environment steps done.
+    pub step: u64,
+    /// Weights version.
+    pub version: u64,
+    pub elapsed_seconds: f64,
+    pub ppo_rng: ChaCha8Rng,
+    pub curricula: Vec<CurriculumState>,
+    pub config: TrainConfig,
+    /// Proposition set the run trains on (`train` or `continuous`).
+    pub props: String,
+}
+
+pub struct Checkpoint {
+    pub state: TrainState,
+    pub weights: Vec<u8>,
+    pub optimizer: Vec<u8>,
+}
+
+pub fn dir(run: &Path) -> PathBuf {
+    run.join("checkpoint")
+}
+
+/// Writes a checkpoint atomically.
+pub fn save(run: &Path, c: &Checkpoint) -> Result<(), String> {
+    let tmp = run.join("checkpoint.tmp");
+    let err = |e: std::io::Error| format!("writing checkpoint in {}: {e}", run.display());
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(err)?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(err)?;
+    std::fs::write(tmp.join("weights.safetensors"), &c.weights).map_err(err)?;
+    std::fs::write(tmp.join("optimizer.bpk"), &c.optimizer).map_err(err)?;
+    let json = serde_json::to_string_pretty(&c.state).map_err(|e| e.to_string())?;
+    std::fs::write(tmp.join("state.json"), json).map_err(err)?;
+    let target = dir(run);
+    let old = run.join("checkpoint.old");
+    if target.exists() {
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(err)?;
+        }
+        std::fs::rename(&target, &old).map_err(err)?;
+    }
+    std::fs::rename(&tmp, &target).map_err(err)?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old).map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Reads the run's checkpoint.
+pub fn load(run: &Path) -> Result<Checkpoint, String> {
+    let d = dir(run);
+    let read = |name: &str| {
+        std::fs::read(d.join(name)).map_err(|e| format!("reading {}: {e}", d.join(name).display()))
+    };
+    let state_text = String::from_utf8(read("state.json")?).map_err(|e| e.to_string())?;
+    let state: TrainState = serde_json::from_str(&state_text)
+        .map_err(|e| format!("{}: {e}", d.join("state.json").display()))?;
+    Ok(Checkpoint {
+        state,
+        weights: read("weights.safetensors")?,
+        optimizer: read("optimizer.bpk")?,
+    })
+}
+
+/// The weights of a run: its checkpoint's, or `final.safetensors`.
+pub fn weights(run: &Path) -> Result<Vec<u8>, String> {
+    let fin = run.join("final.safetensors");
+    if fin.exists() {
+        return std::fs::read(&fin).map_err(|e| format!("reading {}: {e}", fin.display()));
+    }
+    load(run).map(|c| c.weights)
+}

@@ -1,0 +1,139 @@
+//! The evaluation command: a trained run on the paper's specification tables.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use actor::evaluate::{EvalOptions, SpecResult, evaluate};
+use actor::tasks::SpecKind;
+use actor::tasks::templates::templates_for;
+use actor::{EnvKind, PropSetKind};
+use policy::NetConfig;
+use policy::inference::InferencePolicy;
+
+use crate::train::env_config;
+
+/// Loads a policy copy from weights bytes.
+pub fn load_policy(net: &NetConfig, weights: &[u8]) -> Result<InferencePolicy, String> {
+    let mut p = InferencePolicy::new(net.clone(), 0);
+    p.load(weights).map_err(|e| e.to_string())?;
+    Ok(p)
+}
+
+/// Which specifications, how.
+#[derive(Clone, Debug)]
+pub struct EvalRequest<'a> {
+    pub env: EnvKind,
+    pub kind: SpecKind,
+    pub props: PropSetKind,
+    /// Episodes per specification.
+    pub episodes: usize,
+    pub seed: u64,
+    pub deterministic: bool,
+    /// Write the first episode of each specification as a PNG into this directory.
+    pub render: Option<&'a Path>,
+}
+
+/// Evaluates every template of the requested kind for the environment.
+pub fn evaluate_kind(req: &EvalRequest<'_>, policy: &mut InferencePolicy) -> Vec<SpecResult> {
+    let (env, kind, render) = (req.env, req.kind, req.render);
+    let opts = EvalOptions {
+        env: env_config(env, req.props, req.seed),
+        episodes: req.episodes,
+        parallel: req.episodes.min(128),
+        seed: req.seed,
+        deterministic: req.deterministic,
+        trace_first: render.is_some(),
+    };
+    let mut out = Vec::new();
+    for t in templates_for(env).filter(|t| t.kind == kind) {
+        let r = evaluate(t, policy, &opts);
+        if let (Some(dir), Some(trace)) = (render, &r.trace) {
+            let path = dir.join(format!("{}.png", t.name));
+            if let Err(e) = actor::render::render(trace, &path) {
+                tracing::warn!("rendering {}: {}", t.name, e.0);
+            }
+        }
+        tracing::info!(spec = %t.name, success = r.success_rate, "evaluated");
+        out.push(r);
+    }
+    out
+}
+
+/// Mean success over the environment's reach-avoid templates: the training-time learning
+/// curve of the paper.
+pub fn reach_avoid_success(
+    env: EnvKind,
+    net: &NetConfig,
+    weights: &[u8],
+    episodes: usize,
+    seed: u64,
+) -> Result<f64, String> {
+    let mut policy = load_policy(net, weights)?;
+    let props = match env {
+        EnvKind::Xyz | EnvKind::Xyxy => PropSetKind::Continuous,
+        _ => PropSetKind::Train,
+    };
+    let req = EvalRequest {
+        env,
+        kind: SpecKind::ReachAvoid,
+        props,
+        episodes,
+        seed,
+        deterministic: true,
+        render: None,
+    };
+    let rs = evaluate_kind(&req, &mut policy);
+    if rs.is_empty() {
+        return Err(format!("no reach-avoid templates for {env}"));
+    }
+    Ok(rs.iter().map(|r| r.success_rate).sum::<f64>() / rs.len() as f64)
+}
+
+/// A table like the paper's.
+pub fn table(results: &[SpecResult], kind: SpecKind) -> String {
+    let mut s = String::new();
+    match kind {
+        SpecKind::Infinite => {
+            let _ = writeln!(
+                s,
+                "| spec | episodes | accepting visits (mean) | episodes with a visit | violations |"
+            );
+            let _ = writeln!(s, "|---|---|---|---|---|");
+            for r in results {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.1} | {:.3} | {:.3} |",
+                    r.name,
+                    r.episodes,
+                    r.mean_accepting_visits,
+                    r.success_rate,
+                    r.violations as f64 / r.episodes.max(1) as f64
+                );
+            }
+        }
+        _ => {
+            let _ = writeln!(
+                s,
+                "| spec | episodes | success | steps on success | violations |"
+            );
+            let _ = writeln!(s, "|---|---|---|---|---|");
+            for r in results {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.3} | {} | {:.3} |",
+                    r.name,
+                    r.episodes,
+                    r.success_rate,
+                    r.mean_steps_success
+                        .map_or("—".to_string(), |m| format!("{m:.1}")),
+                    r.violations as f64 / r.episodes.max(1) as f64
+                );
+            }
+        }
+    }
+    if !results.is_empty() {
+        let mean = results.iter().map(|r| r.success_rate).sum::<f64>() / results.len() as f64;
+        let _ = writeln!(s, "| mean | | {mean:.3} | | |");
+    }
+    s
+}

@@ -1,0 +1,255 @@
+//! `learner`: train and evaluate PlatoLTL and the paper's baselines.
+//!
+//! ```text
+//! learner train --env xyz --method plato --steps N --seed S --out runs/NAME [--config F] [--resume]
+//! learner eval --run runs/NAME --specs reach_avoid|finite|infinite --episodes 512 [--unseen] [--render]
+//! ```
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use actor::tasks::SpecKind;
+use actor::{EnvKind, PropSetKind};
+use clap::{Parser, Subcommand, ValueEnum};
+use learner::TrainConfig;
+use learner::checkpoint;
+use learner::eval::{EvalRequest, evaluate_kind, load_policy, table};
+use learner::train::{TrainOptions, train};
+use policy::{Method, NetConfig};
+
+#[derive(Parser)]
+#[command(
+    name = "learner",
+    version,
+    about = "PPO training and evaluation of LTL-conditioned policies"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Specs {
+    #[value(name = "reach_avoid", alias = "reach-avoid")]
+    ReachAvoid,
+    Finite,
+    Infinite,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train a policy.
+    Train {
+        /// rgb_zone, xyz, xyxy or fallout.
+        #[arg(long)]
+        env: String,
+        /// plato, deepltl, ltlgnn, deepltl-naive, ltlgnn-naive or siams.
+        #[arg(long, default_value = "plato")]
+        method: String,
+        /// Total environment steps (default: the config's).
+        #[arg(long)]
+        steps: Option<u64>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Run directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// TOML configuration (default: the paper's values for the environment).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Continue from the run directory's checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// Train on the continuous proposition set (default for XYZ/XYXY) rather than the
+        /// discrete training set.
+        #[arg(long)]
+        continuous: bool,
+        /// Evaluate on the reach-avoid templates every N updates (0: never).
+        #[arg(long, default_value_t = 5)]
+        eval_every: usize,
+        /// Episodes per template in those evaluations.
+        #[arg(long, default_value_t = 16)]
+        eval_episodes: usize,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Evaluate a trained run on the paper's specifications.
+    Eval {
+        #[arg(long)]
+        run: PathBuf,
+        #[arg(long, value_enum, default_value_t = Specs::ReachAvoid)]
+        specs: Specs,
+        /// Episodes per specification.
+        #[arg(long, default_value_t = 512)]
+        episodes: usize,
+        /// Bind templates to unseen propositions.
+        #[arg(long)]
+        unseen: bool,
+        /// Write a trajectory PNG per specification into RUN/eval/.
+        #[arg(long)]
+        render: bool,
+        /// Sample actions instead of taking the mean.
+        #[arg(long)]
+        stochastic: bool,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Train {
+            env,
+            method,
+            steps,
+            seed,
+            out,
+            config,
+            resume,
+            continuous,
+            eval_every,
+            eval_episodes,
+            quiet,
+        } => {
+            let env = env.parse::<EnvKind>()?;
+            let method = Method::parse(&method).ok_or_else(|| {
+                format!("unknown method '{method}' (plato, deepltl, ltlgnn, deepltl-naive, ltlgnn-naive, siams)")
+            })?;
+            let mut config = match config {
+                Some(path) => {
+                    let text = std::fs::read_to_string(&path)
+                        .map_err(|e| format!("reading {}: {e}", path.display()))?;
+                    TrainConfig::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?
+                }
+                None => TrainConfig::paper(env.name()),
+            };
+            if let Some(s) = steps {
+                config.ppo.total_steps = s;
+            }
+            let props = if continuous || matches!(env, EnvKind::Xyz | EnvKind::Xyxy) {
+                PropSetKind::Continuous
+            } else {
+                PropSetKind::Train
+            };
+            let summary = train(&TrainOptions {
+                env,
+                method,
+                seed,
+                out: out.clone(),
+                config,
+                resume,
+                props,
+                progress: !quiet,
+                eval_every,
+                eval_episodes,
+            })?;
+            let last = summary.history.last();
+            println!(
+                "trained {method} on {env}: {} updates, {} steps in {:.0} s ({:.0} steps/s); last success rate {:.3}{}; weights in {}",
+                summary.updates,
+                summary.steps,
+                summary.seconds,
+                summary.steps as f64 / summary.seconds.max(1e-9),
+                last.map_or(0.0, |r| r.success_rate),
+                summary
+                    .history
+                    .iter()
+                    .rev()
+                    .find_map(|r| r.eval_success)
+                    .map_or(String::new(), |e| format!(", reach-avoid templates {e:.3}")),
+                out.join("final.safetensors").display()
+            );
+            Ok(())
+        }
+        Command::Eval {
+            run,
+            specs,
+            episodes,
+            unseen,
+            render,
+            stochastic,
+            seed,
+        } => {
+            let net: NetConfig = serde_json::from_str(
+                &std::fs::read_to_string(run.join("net.json"))
+                    .map_err(|e| format!("reading {}: {e}", run.join("net.json").display()))?,
+            )
+            .map_err(|e| e.to_string())?;
+            let env = env_of(&run)?;
+            let weights = checkpoint::weights(&run)?;
+            let mut policy = load_policy(&net, &weights)?;
+            let kind = match specs {
+                Specs::ReachAvoid => SpecKind::ReachAvoid,
+                Specs::Finite => SpecKind::Finite,
+                Specs::Infinite => SpecKind::Infinite,
+            };
+            let props = if unseen {
+                PropSetKind::Unseen
+            } else if matches!(env, EnvKind::Xyz | EnvKind::Xyxy) {
+                PropSetKind::Continuous
+            } else {
+                PropSetKind::Train
+            };
+            let render_dir = render.then(|| run.join("eval"));
+            if let Some(d) = &render_dir {
+                std::fs::create_dir_all(d).map_err(|e| e.to_string())?;
+            }
+            let req = EvalRequest {
+                env,
+                kind,
+                props,
+                episodes,
+                seed,
+                deterministic: !stochastic,
+                render: render_dir.as_deref(),
+            };
+            let results = evaluate_kind(&req, &mut policy);
+            println!("{} on {env} ({:?} propositions):\n", net.method, props);
+            print!("{}", table(&results, kind));
+            let json = serde_json::to_string_pretty(&results).map_err(|e| e.to_string())?;
+            let name = format!(
+                "eval-{}{}.json",
+                kind_name(kind),
+                if unseen { "-unseen" } else { "" }
+            );
+            std::fs::write(run.join(&name), json).map_err(|e| e.to_string())?;
+            Ok(())
+        }
+    }
+}
+
+fn kind_name(k: SpecKind) -> &'static str {
+    match k {
+        SpecKind::ReachAvoid => "reach_avoid",
+        SpecKind::Finite => "finite",
+        SpecKind::Infinite => "infinite",
+    }
+}
+
+/// The environment a run trained on, from its `run.json`.
+fn env_of(run: &std::path::Path) -> Result<EnvKind, String> {
+    let text = std::fs::read_to_string(run.join("run.json"))
+        .map_err(|e| format!("reading {}: {e}", run.join("run.json").display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    v["env"]
+        .as_str()
+        .and_then(|s| s.parse::<EnvKind>().ok())
+        .ok_or_else(|| format!("{} names no environment", run.join("run.json").display()))
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,404 @@
+//! Training metrics: one CSV row per update, the same scalars as TensorBoard events, and a PNG
+//! of the learning curves.
+//!
+//! The TensorBoard writer emits the `events.out.tfevents.*` record format directly: each
+//! record is `len (u64) · masked-crc32c(len) · Event protobuf · masked-crc32c(data)`, each
+//! Event a wall time, a step and a Summary of `(tag, simple_value)` pairs.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// One update's worth of metrics.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    pub update: u64,
+    pub step: u64,
+    pub seconds: f64,
+    pub steps_per_second: f64,
+    pub episodes: usize,
+    /// Success rate of the episodes that finished during this update.
+    pub success_rate: f64,
+    pub mean_return: f64,
+    pub mean_length: f64,
+    /// Curriculum stage (1-based), the lowest over actors.
+    pub stage: usize,
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    pub approx_kl: f64,
+    pub clip_fraction: f64,
+    pub grad_norm: f64,
+    pub explained_variance: f64,
+    /// Success on the environment's reach-avoid templates, when evaluated this update.
+    pub eval_success: Option<f64>,
+}
+
+impl Row {
+    const HEADER: &'static str = "update,step,seconds,steps_per_second,episodes,success_rate,mean_return,mean_length,stage,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,eval_success";
+
+    fn csv(&self) -> String {
+        format!(
+            "{},{},{:.3},{:.1},{},{:.4},{:.4},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.4},{}",
+            self.update,
+            self.step,
+            self.seconds,
+            self.steps_per_second,
+            self.episodes,
+            self.success_rate,
+            self.mean_return,
+            self.mean_length,
+            self.stage,
+            self.policy_loss,
+            self.value_loss,
+            self.entropy,
+            self.approx_kl,
+            self.clip_fraction,
+            self.grad_norm,
+            self.explained_variance,
+            self.eval_success
+                .map_or(String::new(), |v| format!("{v:.4}"))
+        )
+    }
+
+    fn scalars(&self) -> Vec<(&'static str, f32)> {
+        let mut s = vec![
+            ("train/success_rate", self.success_rate as f32),
+            ("train/mean_return", self.mean_return as f32),
+            ("train/mean_length", self.mean_length as f32),
+            ("train/stage", self.stage as f32),
+            ("perf/steps_per_second", self.steps_per_second as f32),
+            ("loss/policy", self.policy_loss as f32),
+            ("loss/value", self.value_loss as f32),
+            ("loss/entropy", self.entropy as f32),
+            ("loss/approx_kl", self.approx_kl as f32),
+            ("loss/clip_fraction", self.clip_fraction as f32),
+            ("loss/grad_norm", self.grad_norm as f32),
+            ("loss/explained_variance", self.explained_variance as f32),
+        ];
+        if let Some(e) = self.eval_success {
+            s.push(("eval/reach_avoid_success", e as f32));
+        }
+        s
+    }
+
+    /// Reads a metrics CSV back.
+    pub fn read_csv(path: &Path) -> std::io::Result<Vec<Row>> {
+        let text = std::fs::read_to_string(path)?;
+        let mut rows = Vec::new();
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split(',').collect();
+            if f.len() < 17 {
+                continue;
+            }
+            let num = |i: usize| f[i].parse::<f64>().unwrap_or(0.0);
+            rows.push(Row {
+                update: num(0) as u64,
+                step: num(1) as u64,
+                seconds: num(2),
+                steps_per_second: num(3),
+                episodes: num(4) as usize,
+                success_rate: num(5),
+                mean_return: num(6),
+                mean_length: num(7),
+                stage: num(8) as usize,
+                policy_loss: num(9),
+                value_loss: num(10),
+                entropy: num(11),
+                approx_kl: num(12),
+                clip_fraction: num(13),
+                grad_norm: num(14),
+                explained_variance: num(15),
+                eval_success: f[16].parse().ok(),
+            });
+        }
+        Ok(rows)
+    }
+}
+
+fn masked_crc(data: &[u8]) -> u32 {
+    let crc = crc32c::crc32c(data);
+    crc.rotate_right(15).wrapping_add(0xa282_ead8)
+}
+
+fn varint(mut v: u64, out: &mut Vec<u8>) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+fn event(wall_time: f64, step: i64, body: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
+    let mut e = Vec::new();
+    e.push(0x09); // field 1, fixed64: wall_time
+    e.extend_from_slice(&wall_time.to_le_bytes());
+    e.push(0x10); // field 2, varint: step
+    varint(step as u64, &mut e);
+    body(&mut e);
+    e
+}
+
+/// Writes TensorBoard scalar events.
+pub struct EventWriter {
+    out: BufWriter<File>,
+}
+
+impl EventWriter {
+    pub fn create(dir: &Path) -> std::io::Result<Self> {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        let file = File::create(dir.join(format!("events.out.tfevents.{now}.platoltl")))?;
+        let mut w = EventWriter {
+            out: BufWriter::new(file),
+        };
+        let first = event(now as f64, 0, |e| {
+            let v = b"brain.Event:2";
+            e.push(0x1a); // field 3, bytes: file_version
+            varint(v.len() as u64, e);
+            e.extend_from_slice(v);
+        });
+        w.record(&first)?;
+        Ok(w)
+    }
+
+    fn record(&mut self, data: &[u8]) -> std::io::Result<()> {
+        let len = (data.len() as u64).to_le_bytes();
+        self.out.write_all(&len)?;
+        self.out.write_all(&masked_crc(&len).to_le_bytes())?;
+        self.out.write_all(data)?;
+        self.out.write_all(&masked_crc(data).to_le_bytes())
+    }
+
+    /// One event holding several scalars at `step`.
+    pub fn scalars(&mut self, step: i64, values: &[(&str, f32)]) -> std::io::Result<()> {
+        let wall = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs_f64())
+            .unwrap_or(0.0);
+        let data = event(wall, step, |e| {
+            let mut summary = Vec::new();
+            for (tag, v) in values {
+                let mut value = Vec::new();
+                value.push(0x0a); // field 1, bytes: tag
+                varint(tag.len() as u64, &mut value);
+                value.extend_from_slice(tag.as_bytes());
+                value.push(0x15); // field 2, fixed32: simple_value
+                value.extend_from_slice(&v.to_le_bytes());
+                summary.push(0x0a); // Summary field 1: value
+                varint(value.len() as u64, &mut summary);
+                summary.extend(value);
+            }
+            e.push(0x2a); // field 5, bytes: summary
+            varint(summary.len() as u64, e);
+            e.extend(summary);
+        });
+        self.record(&data)?;
+        self.out.flush()
+    }
+}
+
+/// CSV + TensorBoard + in-memory history.
+pub struct MetricsLog {
+    csv: BufWriter<File>,
+    tb: EventWriter,
+    pub history: Vec<Row>,
+}
+
+impl MetricsLog {
+    /// Opens `dir/metrics.csv` (appending, keeping earlier rows when resuming) and a new
+    /// TensorBoard event file.
+    pub fn open(dir: &Path, resume: bool) -> std::io::Result<Self> {
+        let path = dir.join("metrics.csv");
+        let history = if resume && path.exists() {
+            Row::read_csv(&path)?
+        } else {
+            Vec::new()
+        };
+        let mut csv = BufWriter::new(File::create(&path)?);
+        writeln!(csv, "{}", Row::HEADER)?;
+        for r in &history {
+            writeln!(csv, "{}", r.csv())?;
+        }
+        csv.flush()?;
+        Ok(MetricsLog {
+            csv,
+            tb: EventWriter::create(dir)?,
+            history,
+        })
+    }
+
+    pub fn push(&mut self, row: Row) -> std::io::Result<()> {
+        writeln!(self.csv, "{}", row.csv())?;
+        self.csv.flush()?;
+        self.tb.scalars(row.step as i64, &row.scalars())?;
+        self.history.push(row);
+        Ok(())
+    }
+}
+
+/// Learning curves (training success rate, evaluation success, return and stage against
+/// environment steps) as a PNG.
+pub fn plot(rows: &[Row], title: &str, path: &Path) -> Result<(), String> {
+    use plotters::prelude::*;
+    if rows.is_empty() {
+        return Err("no metrics to plot".into());
+    }
+    // Without a TrueType font the curves are drawn without text.
+    let text = actor::render::fonts_available();
+    let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (top, bottom) = root.split_vertically(380);
+    let max_step = rows.last().map_or(1, |r| r.step).max(1) as f64;
+    let mut builder = ChartBuilder::on(&top);
+    builder.margin(10);
+    if text {
+        builder
+            .caption(
+                format!("{title}: success rate (blue: training, red: templates)"),
+                ("sans-serif", 20),
+            )
+            .x_label_area_size(30)
+            .y_label_area_size(45);
+    }
+    let mut chart = builder
+        .build_cartesian_2d(0f64..max_step, 0f64..1.0)
+        .map_err(|e| e.to_string())?;
+    if text {
+        chart
+            .configure_mesh()
+            .x_desc("environment steps")
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    chart
+        .draw_series(LineSeries::new(
+            rows.iter().map(|r| (r.step as f64, r.success_rate)),
+            &BLUE,
+        ))
+        .map_err(|e| e.to_string())?;
+    let evals: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| r.eval_success.map(|e| (r.step as f64, e)))
+        .collect();
+    if !evals.is_empty() {
+        chart
+            .draw_series(LineSeries::new(evals.clone(), &RED))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(evals.iter().map(|&p| Circle::new(p, 3, RED.filled())))
+            .map_err(|e| e.to_string())?;
+    }
+    let max_stage = rows.iter().map(|r| r.stage).max().unwrap_or(1).max(1) as f64;
+    let (min_ret, max_ret) = rows.iter().fold((0f64, 0f64), |(lo, hi), r| {
+        (lo.min(r.mean_return), hi.max(r.mean_return))
+    });
+    let mut builder = ChartBuilder::on(&bottom);
+    builder.margin(10);
+    if text {
+        builder
+            .caption(
+                "mean return (blue) and curriculum stage / max (green)",
+                ("sans-serif", 18),
+            )
+            .x_label_area_size(30)
+            .y_label_area_size(45);
+    }
+    let mut chart2 = builder
+        .build_cartesian_2d(0f64..max_step, (min_ret.min(-0.05))..(max_ret.max(1.0)))
+        .map_err(|e| e.to_string())?;
+    if text {
+        chart2.configure_mesh().draw().map_err(|e| e.to_string())?;
+    }
+    chart2
+        .draw_series(LineSeries::new(
+            rows.iter().map(|r| (r.step as f64, r.mean_return)),
+            &BLUE,
+        ))
+        .map_err(|e| e.to_string())?;
+    chart2
+        .draw_series(LineSeries::new(
+            rows.iter()
+                .map(|r| (r.step as f64, r.stage as f64 / max_stage)),
+            &GREEN,
+        ))
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reads records back, checking both CRCs, and finds the scalar tags.
+    #[test]
+    fn tensorboard_records_are_well_formed() {
+        let dir = std::env::temp_dir().join(format!("plato-tb-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        {
+            let mut w = EventWriter::create(&dir).unwrap();
+            w.scalars(7, &[("train/success_rate", 0.5), ("loss/value", 1.25)])
+                .unwrap();
+        }
+        let file = std::fs::read_dir(&dir)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap()
+            .path();
+        let bytes = std::fs::read(file).unwrap();
+        let mut i = 0;
+        let mut records = Vec::new();
+        while i < bytes.len() {
+            let len_bytes = &bytes[i..i + 8];
+            let len = u64::from_le_bytes(len_bytes.try_into().unwrap()) as usize;
+            assert_eq!(
+                u32::from_le_bytes(bytes[i + 8..i + 12].try_into().unwrap()),
+                masked_crc(len_bytes)
+            );
+            let data = &bytes[i + 12..i + 12 + len];
+            assert_eq!(
+                u32::from_le_bytes(bytes[i + 12 + len..i + 16 + len].try_into().unwrap()),
+                masked_crc(data)
+            );
+            records.push(data.to_vec());
+            i += 16 + len;
+        }
+        assert_eq!(records.len(), 2);
+        let second = &records[1];
+        assert!(second.windows(18).any(|w| w == b"train/success_rate"));
+        assert!(second.windows(4).any(|w| w == 1.25f32.to_le_bytes()));
+        // step 7 as a varint right after the wall time
+        assert_eq!(&second[9..11], &[0x10, 7]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn csv_round_trips() {
+        let dir = std::env::temp_dir().join(format!("plato-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let row = Row {
+            update: 3,
+            step: 300,
+            success_rate: 0.25,
+            stage: 2,
+            eval_success: Some(0.5),
+            ..Row::default()
+        };
+        {
+            let mut log = MetricsLog::open(&dir, false).unwrap();
+            log.push(row.clone()).unwrap();
+        }
+        let log = MetricsLog::open(&dir, true).unwrap();
+        assert_eq!(log.history.len(), 1);
+        assert_eq!(log.history[0].update, 3);
+        assert_eq!(log.history[0].eval_success, Some(0.5));
+        plot(&log.history, "test", &dir.join("curves.png")).unwrap();
+        assert!(std::fs::metadata(dir.join("curves.png")).unwrap().len() > 1000);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,96 @@
+//! From an environment name and a method to the network configuration: spaces, predicates,
+//! the token vocabulary (the training propositions) and the naive baselines' parameter slots.
+
+use actor::propsets::{checkerboard, rgb_train_grid, train_rads};
+use actor::{AnyEnv, Env, EnvKind};
+use policy::{Method, NetConfig, Sizes};
+use proto::{PredicateSpec, Proposition};
+
+/// The training propositions of an environment, the vocabulary of token-based methods.
+/// XYZEnv and XYXYEnv train on continuous parameters, so they have none.
+pub fn training_vocabulary(env: EnvKind) -> Vec<Proposition> {
+    match env {
+        EnvKind::RgbZone => rgb_train_grid()
+            .into_iter()
+            .map(|c| Proposition::instance("at", c.to_vec()))
+            .collect(),
+        EnvKind::Fallout => checkerboard(0)
+            .into_iter()
+            .map(|[x, y]| Proposition::instance("loc", vec![f64::from(x), f64::from(y)]))
+            .chain(
+                train_rads()
+                    .into_iter()
+                    .map(|t| Proposition::instance("rad", vec![t])),
+            )
+            .collect(),
+        EnvKind::Xyz | EnvKind::Xyxy => Vec::new(),
+    }
+}
+
+/// Most distinct propositions in one of the environment's evaluation templates.
+pub fn max_template_props(env: EnvKind) -> usize {
+    proto::specs::paper_specs()
+        .iter()
+        .filter(|s| s.env == env.name())
+        .filter_map(|s| proto::parse_ltl(&s.formula).ok())
+        .map(|f| f.propositions().len())
+        .max()
+        .unwrap_or(1)
+}
+
+/// Most propositions true at once (DeepLTL's assignments): one zone colour; goal regions in
+/// XYZEnv may overlap where a template conjoins them; two points in XYXYEnv; a cell and a
+/// radiation threshold in FalloutWorld.
+pub fn max_true(env: EnvKind) -> usize {
+    match env {
+        EnvKind::RgbZone => 1,
+        _ => 2,
+    }
+}
+
+/// The network configuration for `method` on `env`.
+pub fn net_config(env: EnvKind, method: Method, paper_networks: bool) -> NetConfig {
+    let probe = AnyEnv::by_kind(env);
+    let mut sizes = if paper_networks {
+        Sizes::default()
+    } else {
+        Sizes::small()
+    };
+    if paper_networks && env == EnvKind::RgbZone {
+        sizes.film_hidden = 512;
+    }
+    NetConfig {
+        method,
+        obs: probe.obs_shape(),
+        action: probe.action_space(),
+        predicates: env
+            .predicates()
+            .iter()
+            .map(|&(name, arity)| PredicateSpec::new(name, arity))
+            .collect(),
+        vocab: if method.uses_position_tokens() || method == Method::Plato {
+            Vec::new()
+        } else {
+            training_vocabulary(env)
+        },
+        max_props: max_template_props(env),
+        max_true: max_true(env),
+        sizes,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vocabularies_and_slots_follow_the_paper() {
+        assert_eq!(training_vocabulary(EnvKind::RgbZone).len(), 1331);
+        // 221 checkerboard cells and 7 thresholds: 228 training propositions.
+        assert_eq!(training_vocabulary(EnvKind::Fallout).len(), 228);
+        assert_eq!(max_template_props(EnvKind::Xyz), 9);
+        let c = net_config(EnvKind::Fallout, Method::Deepltl, true);
+        assert_eq!(c.num_tokens(), 229);
+        assert_eq!(c.param_width(), 2);
+    }
+}

@@ -1,0 +1,183 @@
+//! The policy as actors run it: no gradients, sequence embeddings cached per context for the
+//! current weights, actions sampled on the CPU.
+
+use burn::prelude::*;
+use proto::{ActionSpace, Context};
+use rand::Rng;
+use rustc_hash::FxHashMap;
+
+use crate::config::NetConfig;
+use crate::distribution::{Taken, sample_continuous, sample_discrete};
+use crate::encode::{TaskContext, encode};
+use crate::layers::{floats, to_vec};
+use crate::model::ActorCritic;
+use crate::sequence::EncodedTensors;
+use crate::weights;
+
+/// What the policy chose for one environment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Choice {
+    pub epsilon: bool,
+    pub log_prob: f32,
+    pub value: f32,
+}
+
+/// An inference copy of the network.
+pub struct InferencePolicy {
+    pub net: NetConfig,
+    model: ActorCritic,
+    device: Device,
+    version: u64,
+    /// Per context: the sequence embedding and the appended task parameters.
+    cache: FxHashMap<Context, (Vec<f32>, Vec<f32>)>,
+    /// Most contexts kept before the cache is cleared.
+    cache_limit: usize,
+}
+
+impl InferencePolicy {
+    /// Freshly initialised weights (version 0); `seed` fixes them.
+    pub fn new(net: NetConfig, seed: u64) -> Self {
+        let device = Device::flex();
+        device.seed(seed);
+        let model = weights::build(&net, &device);
+        InferencePolicy {
+            net,
+            model,
+            device,
+            version: 0,
+            cache: FxHashMap::default(),
+            cache_limit: 100_000,
+        }
+    }
+
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// Loads versioned weights; clears the embedding cache.
+    pub fn load(&mut self, bytes: &[u8]) -> Result<u64, weights::WeightsError> {
+        self.version = weights::load(&mut self.model, bytes)?;
+        self.cache.clear();
+        Ok(self.version)
+    }
+
+    /// Embeds the contexts not cached yet, in one batch.
+    fn ensure(&mut self, contexts: &[&Context]) {
+        let mut missing: Vec<&Context> = Vec::new();
+        for &c in contexts {
+            if !self.cache.contains_key(c) && !missing.contains(&c) {
+                missing.push(c);
+            }
+        }
+        if missing.is_empty() {
+            return;
+        }
+        if self.cache.len() + missing.len() > self.cache_limit {
+            self.cache.clear();
+        }
+        let tcs: Vec<TaskContext<'_>> = missing
+            .iter()
+            .map(|c| TaskContext {
+                sequence: &c.sequence,
+                props: &c.props,
+            })
+            .collect();
+        let encoded = encode(&self.net, &tcs);
+        let enc = EncodedTensors::new(&self.net, &encoded, &self.device);
+        let emb = to_vec(self.model.embed_sequences(&enc));
+        let d = self.net.sizes.gru;
+        let w = self.net.task_params_len();
+        for (i, c) in missing.into_iter().enumerate() {
+            let params = if encoded.task_params.is_empty() {
+                Vec::new()
+            } else {
+                encoded.task_params[i * w..(i + 1) * w].to_vec()
+            };
+            self.cache
+                .insert(c.clone(), (emb[i * d..(i + 1) * d].to_vec(), params));
+        }
+    }
+
+    fn forward(&mut self, obs: &[f32], contexts: &[&Context]) -> crate::model::PolicyOutput {
+        self.ensure(contexts);
+        let b = contexts.len();
+        let d = self.net.sizes.gru;
+        let w = self.net.task_params_len();
+        let mut seq = Vec::with_capacity(b * d);
+        let mut params = Vec::with_capacity(b * w);
+        for c in contexts {
+            let (e, p) = &self.cache[*c];
+            seq.extend_from_slice(e);
+            params.extend_from_slice(p);
+        }
+        let obs_len = self.net.obs.len();
+        let obs = floats(obs.to_vec(), [b, obs_len], &self.device);
+        let seq = floats(seq, [b, d], &self.device);
+        let params = (self.net.method.uses_position_tokens() && w > 0)
+            .then(|| floats(params, [b, w], &self.device));
+        self.model.forward_embedded(obs, seq, params)
+    }
+
+    /// Critic values of `obs` (`B × obs_len`) under `contexts`.
+    pub fn values(&mut self, obs: &[f32], contexts: &[&Context]) -> Vec<f32> {
+        to_vec(self.forward(obs, contexts).value)
+    }
+
+    /// Samples one action per environment into `actions` (`B × action width`; a discrete
+    /// action is its index, ε leaves zeros) given whether ε is allowed.
+    pub fn act(
+        &mut self,
+        obs: &[f32],
+        contexts: &[&Context],
+        allowed: &[bool],
+        deterministic: bool,
+        rng: &mut impl Rng,
+        actions: &mut [f32],
+    ) -> Vec<Choice> {
+        let out = self.forward(obs, contexts);
+        let values = to_vec(out.value);
+        let head = to_vec(out.head);
+        let b = contexts.len();
+        let mut choices = Vec::with_capacity(b);
+        match self.net.action {
+            ActionSpace::Continuous { dim } => {
+                let std = out.std.map(to_vec).unwrap_or_default();
+                let eps = out.eps_logit.map(to_vec).unwrap_or_default();
+                for i in 0..b {
+                    let (taken, lp) = sample_continuous(
+                        &head[i * dim..(i + 1) * dim],
+                        &std[i * dim..(i + 1) * dim],
+                        eps[i],
+                        allowed[i],
+                        deterministic,
+                        rng,
+                        &mut actions[i * dim..(i + 1) * dim],
+                    );
+                    choices.push(Choice {
+                        epsilon: taken == Taken::Epsilon,
+                        log_prob: lp,
+                        value: values[i],
+                    });
+                }
+            }
+            ActionSpace::Discrete { n } => {
+                for i in 0..b {
+                    let (a, lp) = sample_discrete(
+                        &head[i * (n + 1)..(i + 1) * (n + 1)],
+                        allowed[i],
+                        deterministic,
+                        rng,
+                    );
+                    let epsilon = a == n;
+                    actions[i] = if epsilon { 0.0 } else { a as f32 };
+                    choices.push(Choice {
+                        epsilon,
+                        log_prob: lp,
+                        value: values[i],
+                    });
+                }
+            }
+        }
+        choices
+    }
+}
