@@ -44,6 +44,7 @@ pub fn task_context(task: &Task) -> Context {
 /// One actor's environments, curriculum and policy copy.
 pub struct Collector {
     pub actor_id: u32,
+    env: EnvConfig,
     vec: VecEnv,
     curriculum: Curriculum,
     policy: InferencePolicy,
@@ -70,6 +71,7 @@ impl Collector {
         let width = vec.action_space().width();
         Collector {
             actor_id,
+            env: env.clone(),
             vec,
             curriculum,
             policy: InferencePolicy::new(net, seed),
@@ -81,9 +83,24 @@ impl Collector {
         }
     }
 
+    /// Restarts every episode with environments and sampling seeded by `seed` (the curriculum
+    /// keeps its state). Used at checkpoint boundaries so resumed runs continue exactly.
+    pub fn reseed(&mut self, seed: u64) {
+        let n = self.vec.num_envs();
+        self.vec = VecEnv::new(&self.env, n, seed, &mut self.curriculum);
+        self.contexts = (0..n).map(|i| task_context(self.vec.task(i))).collect();
+        self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0xac70);
+        self.eps.iter_mut().for_each(|e| *e = false);
+    }
+
     /// Loads versioned weights; returns the version.
     pub fn load_weights(&mut self, bytes: &[u8]) -> Result<u64, weights::WeightsError> {
         self.policy.load(bytes)
+    }
+
+    /// The network the policy copy was built for.
+    pub fn net(&self) -> &NetConfig {
+        &self.policy.net
     }
 
     pub fn policy_version(&self) -> u64 {
@@ -179,6 +196,13 @@ impl Collector {
         }
         let ctx_refs: Vec<&Context> = self.contexts.iter().collect();
         batch.next_values = self.policy.values(self.vec.obs(), &ctx_refs);
+        batch.curriculum = serde_json::to_string(self.curriculum.state()).ok();
+        batch.stage = self.curriculum.stage() as u32;
         batch
+    }
+
+    /// The policy copy (for evaluation episodes with the same weights).
+    pub fn policy_mut(&mut self) -> &mut InferencePolicy {
+        &mut self.policy
     }
 }

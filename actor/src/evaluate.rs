@@ -11,9 +11,10 @@
 //! Finite specifications succeed at their first accepting transition; infinite ones count
 //! accepting visits to the step limit. Entering the sink is a violation.
 
-use automaton_service::{PathSequence, SequenceOptions, sequences};
+use automaton_service::sequences::Transition;
+use automaton_service::{Ldba, SequenceOptions, sequences};
 use policy::inference::InferencePolicy;
-use proto::{Context, Proposition};
+use proto::{Context, Proposition, Sequence};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
@@ -21,8 +22,53 @@ use serde::Serialize;
 
 use crate::env::{AnyEnv, Env, EnvConfig, EnvRng, Probe, RawState};
 use crate::rollout::EpisodeTrace;
-use crate::tasks::{LtlTask, SpecKind, Status, Task, Template};
+use crate::tasks::templates::templates_for;
+use crate::tasks::{Instance, LtlTask, SpecKind, Status, Task, Template};
 use crate::vec_env::step_slot;
+
+/// A reach-avoid sequence the policy may be conditioned on, and the ε-jump it starts with.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    pub sequence: Sequence,
+    /// The state the first step's ε-jump leads to, when the sequence starts with `EPSILON`.
+    pub epsilon_target: Option<usize>,
+}
+
+/// Where reach-avoid sequences come from: the automaton library in-process, or the automaton
+/// service over zenoh.
+pub trait SequenceSource {
+    /// The sequences from `state` of the automaton of `instance` (`ldba` is the local copy
+    /// the episode steps with).
+    fn sequences(
+        &mut self,
+        instance: &Instance,
+        ldba: &mut Ldba,
+        state: usize,
+    ) -> Result<Vec<Candidate>, String>;
+}
+
+/// Sequences computed in-process.
+pub struct LocalSequences;
+
+impl SequenceSource for LocalSequences {
+    fn sequences(
+        &mut self,
+        _: &Instance,
+        ldba: &mut Ldba,
+        state: usize,
+    ) -> Result<Vec<Candidate>, String> {
+        Ok(sequences(ldba, state, &SequenceOptions::default())
+            .into_iter()
+            .map(|s| Candidate {
+                epsilon_target: match s.transitions.first() {
+                    Some(Transition::Epsilon { to }) => Some(*to),
+                    _ => None,
+                },
+                sequence: s.sequence,
+            })
+            .collect())
+    }
+}
 
 /// How to evaluate.
 #[derive(Clone, Debug)]
@@ -66,8 +112,9 @@ struct Slot {
     truth: Vec<bool>,
     obs: Vec<f32>,
     props: Vec<Proposition>,
-    plans: FxHashMap<usize, Vec<PathSequence>>,
-    chosen: Option<PathSequence>,
+    instance: Instance,
+    plans: FxHashMap<usize, Vec<Candidate>>,
+    chosen: Option<Candidate>,
     context: Context,
     steps: u32,
     record: Option<(AnyEnv, Task, Vec<RawState>)>,
@@ -106,8 +153,12 @@ impl Slot {
 }
 
 /// Chooses, for each slot that needs it, the sequence with the highest critic value.
-fn plan(policy: &mut InferencePolicy, slots: &mut [Slot], need: &[usize]) {
-    let opts = SequenceOptions::default();
+fn plan(
+    policy: &mut InferencePolicy,
+    source: &mut dyn SequenceSource,
+    slots: &mut [Slot],
+    need: &[usize],
+) {
     let mut obs = Vec::new();
     let mut contexts: Vec<Context> = Vec::new();
     let mut owner: Vec<(usize, usize)> = Vec::new();
@@ -115,7 +166,17 @@ fn plan(policy: &mut InferencePolicy, slots: &mut [Slot], need: &[usize]) {
         let slot = &mut slots[i];
         let state = ltl_ref(&slot.task).state();
         if !slot.plans.contains_key(&state) {
-            let seqs = sequences(ltl(&mut slot.task).ldba_mut(), state, &opts);
+            let seqs = match source.sequences(&slot.instance, ltl(&mut slot.task).ldba_mut(), state)
+            {
+                Ok(s) => s,
+                Err(e) => {
+                    tracing::warn!(
+                        "no sequences for {} at state {state}: {e}",
+                        slot.instance.formula
+                    );
+                    Vec::new()
+                }
+            };
             slot.plans.insert(state, seqs);
         }
         for (k, s) in slot.plans[&state].iter().enumerate() {
@@ -149,11 +210,7 @@ fn plan(policy: &mut InferencePolicy, slots: &mut [Slot], need: &[usize]) {
         match best.get(&i) {
             Some(&(k, _)) => {
                 let s = slot.plans[&state][k].clone();
-                let target = (s.transitions.first()).and_then(|t| match t {
-                    automaton_service::sequences::Transition::Epsilon { to } => Some(*to),
-                    _ => None,
-                });
-                ltl(&mut slot.task).set_epsilon_target(target);
+                ltl(&mut slot.task).set_epsilon_target(s.epsilon_target);
                 slot.context.sequence = s.sequence.clone();
                 slot.chosen = Some(s);
             }
@@ -169,6 +226,7 @@ fn plan(policy: &mut InferencePolicy, slots: &mut [Slot], need: &[usize]) {
 pub fn evaluate(
     template: &Template,
     policy: &mut InferencePolicy,
+    source: &mut dyn SequenceSource,
     opts: &EvalOptions,
 ) -> SpecResult {
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
@@ -210,8 +268,9 @@ pub fn evaluate(
             props: inst.props.clone(),
             context: Context {
                 sequence: proto::Sequence::default(),
-                props: inst.props,
+                props: inst.props.clone(),
             },
+            instance: inst,
             env,
             task,
             probes,
@@ -237,7 +296,7 @@ pub fn evaluate(
     let mut need: Vec<usize> = (0..slots.len()).collect();
     let mut actions = vec![0f32; slots.len() * width];
     while !slots.is_empty() {
-        plan(policy, &mut slots, &need);
+        plan(policy, source, &mut slots, &need);
         need.clear();
         let allowed: Vec<bool> = slots.iter().map(Slot::epsilon_allowed).collect();
         let obs: Vec<f32> = slots.iter().flat_map(|s| s.obs.iter().copied()).collect();
@@ -338,4 +397,28 @@ pub fn evaluate(
         .then(|| success_steps.iter().sum::<f64>() / success_steps.len() as f64);
     result.mean_accepting_visits = visits_total as f64 / n;
     result
+}
+
+/// Mean success over the environment's reach-avoid templates, sampling actions from the
+/// policy: the training-time learning curve of the paper. `None` without templates.
+pub fn reach_avoid_success(
+    env: &EnvConfig,
+    policy: &mut InferencePolicy,
+    source: &mut dyn SequenceSource,
+    episodes: usize,
+    seed: u64,
+) -> Option<f64> {
+    let opts = EvalOptions {
+        env: env.clone(),
+        episodes,
+        parallel: episodes.clamp(1, 128),
+        seed,
+        deterministic: false,
+        trace_first: false,
+    };
+    let rates: Vec<f64> = templates_for(env.kind)
+        .filter(|t| t.kind == SpecKind::ReachAvoid)
+        .map(|t| evaluate(t, policy, source, &opts).success_rate)
+        .collect();
+    (!rates.is_empty()).then(|| rates.iter().sum::<f64>() / rates.len() as f64)
 }

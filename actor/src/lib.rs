@@ -14,6 +14,7 @@
 //! - [`collector`]: policy rollouts into trajectory batches for the learner;
 //! - [`evaluate`]: policies on LTL specifications, re-planning on LDBA state changes;
 //! - [`rollout`]: random-policy episodes as JSON lines, and the `--task` syntax;
+//! - [`service`]: the actor over zenoh: weights in, trajectories out;
 //! - [`render`]: trajectory pictures (PNG);
 //! - [`bench`]: environment throughput.
 
@@ -25,6 +26,7 @@ pub mod evaluate;
 pub mod propsets;
 pub mod render;
 pub mod rollout;
+pub mod service;
 pub mod tasks;
 pub mod vec_env;
 

@@ -119,6 +119,34 @@ enum Command {
         #[arg(long, default_value_t = 64)]
         vec: usize,
     },
+    /// Run as a service: weights from the learner in, trajectories out, over zenoh.
+    Serve {
+        #[command(flatten)]
+        connect: transport::ConnectArgs,
+        #[arg(long)]
+        env: EnvKind,
+        /// This actor's id (unique within the run).
+        #[arg(long, default_value_t = 0)]
+        id: u32,
+        #[arg(long, default_value_t = 64)]
+        num_envs: usize,
+        /// Steps per environment per batch.
+        #[arg(long, default_value_t = 256)]
+        num_steps: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Train on continuous propositions (always for XYZ/XYXY).
+        #[arg(long)]
+        continuous: bool,
+        #[arg(long)]
+        max_episode_length: Option<usize>,
+        /// Keep collecting with the newest weights instead of waiting for each version.
+        #[arg(long = "async")]
+        asynchronous: bool,
+        /// Episodes per reach-avoid template when the learner asks for an evaluation.
+        #[arg(long, default_value_t = 16)]
+        eval_episodes: usize,
+    },
     /// Print the training curricula (Table 5) as TOML.
     Curriculum {
         #[arg(long)]
@@ -154,8 +182,57 @@ fn main() -> ExitCode {
     }
 }
 
+fn serve(connect: &transport::ConnectArgs, cfg: actor::service::ActorConfig) -> Result<(), String> {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    ctrlc::set_handler(move || s.store(true, Ordering::SeqCst)).map_err(|e| e.to_string())?;
+    let session = transport::open(connect).map_err(|e| e.to_string())?;
+    let stats = actor::service::run_actor(&session, &connect.keys(), &cfg, &stop)?;
+    tracing::info!(?stats, "actor stopped");
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
+        Command::Serve {
+            connect,
+            env,
+            id,
+            num_envs,
+            num_steps,
+            seed,
+            continuous,
+            max_episode_length,
+            asynchronous,
+            eval_episodes,
+        } => {
+            let props = if continuous || matches!(env, EnvKind::Xyz | EnvKind::Xyxy) {
+                PropSetKind::Continuous
+            } else {
+                PropSetKind::Train
+            };
+            let cfg = actor::service::ActorConfig {
+                id,
+                env: EnvConfig {
+                    kind: env,
+                    props: PropSetConfig {
+                        kind: props,
+                        fixed: None,
+                        seed,
+                    },
+                    max_steps: max_episode_length,
+                },
+                curriculum: CurriculumConfig::paper(env),
+                num_envs,
+                num_steps,
+                seed,
+                sync: !asynchronous,
+                eval_episodes,
+            };
+            serve(&connect, cfg)
+        }
         Command::Rollout { episode, episodes } => {
             let mut r = episode.rollout()?;
             let stdout = std::io::stdout();

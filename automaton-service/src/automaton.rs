@@ -49,17 +49,7 @@ pub enum Error {
     Constraint(String),
 }
 
-/// Which part of the automaton a state belongs to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Component {
-    /// The deterministic af-part, before any ε-jump.
-    Initial,
-    /// The deterministic part that checks a guess (or the whole automaton, for the portfolio).
-    Accepting,
-    /// The rejecting sink.
-    Sink,
-}
+pub use proto::automaton::Component;
 
 /// A letter-edge. Within the alphabet, the labels of a state's edges partition it.
 #[derive(Clone, Debug)]

@@ -5,25 +5,10 @@
 //! this lets the translation drop impossible transitions and states, and lets formula
 //! minimisation treat impossible assignments as don't-cares.
 
+pub use proto::Constraint;
 use proto::{BoolFormula, Proposition};
-use serde::{Deserialize, Serialize};
 
 use crate::bdd::{Bdd, FALSE, Node, TRUE};
-
-/// One fact about the assignments an environment can produce.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Constraint {
-    /// At most one of these propositions holds at a time. An empty list means all the
-    /// formula's propositions.
-    Exclusive(Vec<Proposition>),
-    /// At most `k` of these propositions hold at a time (empty: all the formula's).
-    AtMost(usize, Vec<Proposition>),
-    /// Whenever the first proposition holds, so does the second.
-    Implies(Proposition, Proposition),
-    /// Every possible assignment satisfies this formula.
-    Formula(BoolFormula),
-}
 
 /// Compiles constraints to the BDD of allowed assignments over `atoms`. Propositions that do
 /// not occur in the formula are existentially projected away: they cannot restrict it.

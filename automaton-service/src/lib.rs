@@ -12,9 +12,12 @@
 //! - [`minimize`]: small Boolean formulae for edge labels;
 //! - [`output`]: HOA, DOT and JSON;
 //! - [`semantics`]: exact LTL semantics on lasso words, the reference the tests check against.
+//!
+//! Over zenoh: [`service`] answers LDBA and sequence queries, [`client`] asks them.
 
 pub mod automaton;
 pub mod bdd;
+pub mod client;
 pub mod constraints;
 pub mod formula;
 pub mod graph;
@@ -23,6 +26,7 @@ pub mod minimize;
 pub mod output;
 pub mod semantics;
 pub mod sequences;
+pub mod service;
 
 pub use automaton::{
     Component, Edge, Error, Ldba, Options, OutsideAlphabet, State, Step, translate, translate_ltl,

@@ -3,13 +3,16 @@
 //! ```text
 //! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] 'FORMULA'
 //! automaton-service sequences 'FORMULA' [--state N] [--exclusive]
+//! automaton-service serve [--connect E] [--listen E] [--config F] [--prefix P] [--cache N] [--workers N]
 //! ```
-//! Bad input prints a message on stderr and exits non-zero.
+//! Bad input prints a message on stderr and exits non-zero. `serve` answers queries over zenoh
+//! (see `deploy/AUTOMATON_API.md`) until SIGINT or SIGTERM, then exits 0.
 
 use std::io::Write;
 use std::process::ExitCode;
 
 use automaton_service::output::{dot, hoa, json};
+use automaton_service::service::{AutomatonService, ServiceConfig};
 use automaton_service::{Constraint, Error, Ldba, Options, SequenceOptions, translate};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use proto::BoolFormula;
@@ -51,6 +54,17 @@ enum Command {
         max_paths: usize,
         #[command(flatten)]
         common: Common,
+    },
+    /// Answer LDBA and sequence queries over zenoh until SIGINT/SIGTERM.
+    Serve {
+        #[command(flatten)]
+        connect: transport::ConnectArgs,
+        /// Translated formulae kept in the cache.
+        #[arg(long, default_value_t = 256)]
+        cache: usize,
+        /// Worker threads answering queries.
+        #[arg(long, default_value_t = 2)]
+        workers: usize,
     },
 }
 
@@ -130,7 +144,53 @@ fn run(cli: Cli) -> Result<String, String> {
             let j = json::sequences_json(&mut ldba, q, &opts);
             Ok(serde_json::to_string_pretty(&j).map_err(|e| e.to_string())? + "\n")
         }
+        Command::Serve {
+            connect,
+            cache,
+            workers,
+        } => serve(&connect, cache, workers).map(|()| String::new()),
     }
+}
+
+/// Runs the query service until SIGINT or SIGTERM.
+fn serve(connect: &transport::ConnectArgs, cache: usize, workers: usize) -> Result<(), String> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use tracing_subscriber::EnvFilter;
+    use transport::zenoh::Wait;
+
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    // Fails only if a subscriber is already installed, which then does the logging.
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .try_init();
+    // Registered before anything starts, so an early signal is not lost.
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
+        .map_err(|e| format!("installing signal handlers: {e}"))?;
+    let session = transport::open(connect).map_err(|e| e.to_string())?;
+    let config = ServiceConfig {
+        cache_capacity: cache,
+        workers,
+        ..ServiceConfig::default()
+    };
+    let service =
+        AutomatonService::start(&session, &connect.keys(), config).map_err(|e| e.to_string())?;
+    let signal = signals.forever().next();
+    tracing::info!(?signal, "shutting down");
+    let stats = service.stats();
+    service.shutdown();
+    tracing::info!(
+        requests = stats.requests,
+        errors = stats.errors,
+        cache_hits = stats.cache_hits,
+        cache_misses = stats.cache_misses,
+        "automaton service stopped"
+    );
+    if let Err(e) = session.close().wait() {
+        tracing::warn!("closing the zenoh session: {e}");
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {

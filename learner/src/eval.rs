@@ -46,7 +46,7 @@ pub fn evaluate_kind(req: &EvalRequest<'_>, policy: &mut InferencePolicy) -> Vec
     };
     let mut out = Vec::new();
     for t in templates_for(env).filter(|t| t.kind == kind) {
-        let r = evaluate(t, policy, &opts);
+        let r = evaluate(t, policy, &mut actor::evaluate::LocalSequences, &opts);
         if let (Some(dir), Some(trace)) = (render, &r.trace) {
             let path = dir.join(format!("{}.png", t.name));
             if let Err(e) = actor::render::render(trace, &path) {
@@ -59,8 +59,8 @@ pub fn evaluate_kind(req: &EvalRequest<'_>, policy: &mut InferencePolicy) -> Vec
     out
 }
 
-/// Mean success over the environment's reach-avoid templates: the training-time learning
-/// curve of the paper.
+/// Mean success over the environment's reach-avoid templates, sampling actions from the
+/// policy: the training-time learning curve of the paper.
 pub fn reach_avoid_success(
     env: EnvKind,
     net: &NetConfig,
@@ -79,7 +79,7 @@ pub fn reach_avoid_success(
         props,
         episodes,
         seed,
-        deterministic: true,
+        deterministic: false,
         render: None,
     };
     let rs = evaluate_kind(&req, &mut policy);

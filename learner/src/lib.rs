@@ -3,7 +3,9 @@
 //! - [`config`]: PPO hyperparameters (Table 4) and run settings, as TOML;
 //! - [`setup`]: network configuration per environment and method;
 //! - [`ppo`]: the update, CleanRL-style;
-//! - [`train`]: the loop that wires actors and the learner;
+//! - [`service`]: the learner over zenoh: trajectories in, versioned weights out;
+//! - [`train`]: the embedded default: service, learner and actors in one process;
+//! - [`signals`]: SIGTERM/SIGINT → checkpoint and stop;
 //! - [`eval`]: the paper's evaluation tables;
 //! - [`metrics`]: CSV, TensorBoard events and learning-curve PNGs;
 //! - [`checkpoint`]: exact resumption.
@@ -13,7 +15,9 @@ pub mod config;
 pub mod eval;
 pub mod metrics;
 pub mod ppo;
+pub mod service;
 pub mod setup;
+pub mod signals;
 pub mod train;
 
 pub use config::{PpoConfig, TrainConfig};

@@ -36,43 +36,127 @@ enum Specs {
     Infinite,
 }
 
+/// What to train, shared by `train` and `serve`.
+#[derive(clap::Args)]
+struct RunArgs {
+    /// rgb_zone, xyz, xyxy or fallout.
+    #[arg(long)]
+    env: String,
+    /// plato, deepltl, ltlgnn, deepltl-naive, ltlgnn-naive or siams.
+    #[arg(long, default_value = "plato")]
+    method: String,
+    /// Total environment steps (default: the config's).
+    #[arg(long)]
+    steps: Option<u64>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Run directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// TOML configuration (default: the paper's values for the environment).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Continue from the run directory's checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// Train on the continuous proposition set (default for XYZ/XYXY) rather than the
+    /// discrete training set.
+    #[arg(long)]
+    continuous: bool,
+    /// Evaluate on the reach-avoid templates every N updates (0: never).
+    #[arg(long, default_value_t = 5)]
+    eval_every: usize,
+    /// Episodes per template in those evaluations.
+    #[arg(long, default_value_t = 16)]
+    eval_episodes: usize,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+impl RunArgs {
+    fn options(&self) -> Result<TrainOptions, String> {
+        let env = self.env.parse::<EnvKind>()?;
+        let method = Method::parse(&self.method).ok_or_else(|| {
+            format!(
+                "unknown method '{}' (plato, deepltl, ltlgnn, deepltl-naive, ltlgnn-naive, siams)",
+                self.method
+            )
+        })?;
+        let mut config = match &self.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .map_err(|e| format!("reading {}: {e}", path.display()))?;
+                TrainConfig::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?
+            }
+            None => TrainConfig::paper(env.name()),
+        };
+        if let Some(s) = self.steps {
+            config.ppo.total_steps = s;
+        }
+        let props = if self.continuous || matches!(env, EnvKind::Xyz | EnvKind::Xyxy) {
+            PropSetKind::Continuous
+        } else {
+            PropSetKind::Train
+        };
+        Ok(TrainOptions {
+            env,
+            method,
+            seed: self.seed,
+            out: self.out.clone(),
+            config,
+            resume: self.resume,
+            props,
+            progress: !self.quiet,
+            eval_every: self.eval_every,
+            eval_episodes: self.eval_episodes,
+        })
+    }
+}
+
+fn report(opts: &TrainOptions, summary: &learner::train::TrainSummary) {
+    let last = summary.history.last();
+    println!(
+        "trained {} on {}: {} updates, {} steps in {:.0} s ({:.0} steps/s); last success rate {:.3}{}; weights in {}",
+        opts.method,
+        opts.env,
+        summary.updates,
+        summary.steps,
+        summary.seconds,
+        summary.steps as f64 / summary.seconds.max(1e-9),
+        last.map_or(0.0, |r| r.success_rate),
+        summary
+            .history
+            .iter()
+            .rev()
+            .find_map(|r| r.eval_success)
+            .map_or(String::new(), |e| format!(", reach-avoid templates {e:.3}")),
+        opts.out.join("final.safetensors").display()
+    );
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Train a policy.
+    /// Train a policy: automaton service, learner and actors in one process.
     Train {
-        /// rgb_zone, xyz, xyxy or fallout.
-        #[arg(long)]
-        env: String,
-        /// plato, deepltl, ltlgnn, deepltl-naive, ltlgnn-naive or siams.
-        #[arg(long, default_value = "plato")]
-        method: String,
-        /// Total environment steps (default: the config's).
-        #[arg(long)]
-        steps: Option<u64>,
+        #[command(flatten)]
+        run: RunArgs,
+    },
+    /// Run the learner as a service for separately started actors (zenoh).
+    Serve {
+        #[command(flatten)]
+        connect: transport::ConnectArgs,
+        #[command(flatten)]
+        run: RunArgs,
+        /// Accept batches up to this many versions old (0: synchronous PPO).
         #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Run directory.
-        #[arg(long)]
-        out: PathBuf,
-        /// TOML configuration (default: the paper's values for the environment).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Continue from the run directory's checkpoint.
-        #[arg(long)]
-        resume: bool,
-        /// Train on the continuous proposition set (default for XYZ/XYXY) rather than the
-        /// discrete training set.
-        #[arg(long)]
-        continuous: bool,
-        /// Evaluate on the reach-avoid templates every N updates (0: never).
-        #[arg(long, default_value_t = 5)]
-        eval_every: usize,
-        /// Episodes per template in those evaluations.
-        #[arg(long, default_value_t = 16)]
-        eval_episodes: usize,
-        /// No progress bar.
-        #[arg(long)]
-        quiet: bool,
+        max_lag: u64,
+        /// Seconds to wait for an update's batches before going on with those that arrived.
+        #[arg(long, default_value_t = 120)]
+        batch_timeout: u64,
+        /// Synchronous updates wait for at least this many actors.
+        #[arg(long, default_value_t = 1)]
+        min_actors: usize,
     },
     /// Evaluate a trained run on the paper's specifications.
     Eval {
@@ -89,9 +173,9 @@ enum Command {
         /// Write a trajectory PNG per specification into RUN/eval/.
         #[arg(long)]
         render: bool,
-        /// Sample actions instead of taking the mean.
+        /// Take the mean action (and ε when p_ε > 0.7) instead of sampling from the policy.
         #[arg(long)]
-        stochastic: bool,
+        deterministic: bool,
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
@@ -99,67 +183,44 @@ enum Command {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
-        Command::Train {
-            env,
-            method,
-            steps,
-            seed,
-            out,
-            config,
-            resume,
-            continuous,
-            eval_every,
-            eval_episodes,
-            quiet,
+        Command::Train { run } => {
+            let opts = run.options()?;
+            let summary = train(&opts)?;
+            report(&opts, &summary);
+            Ok(())
+        }
+        Command::Serve {
+            connect,
+            run,
+            max_lag,
+            batch_timeout,
+            min_actors,
         } => {
-            let env = env.parse::<EnvKind>()?;
-            let method = Method::parse(&method).ok_or_else(|| {
-                format!("unknown method '{method}' (plato, deepltl, ltlgnn, deepltl-naive, ltlgnn-naive, siams)")
-            })?;
-            let mut config = match config {
-                Some(path) => {
-                    let text = std::fs::read_to_string(&path)
-                        .map_err(|e| format!("reading {}: {e}", path.display()))?;
-                    TrainConfig::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?
-                }
-                None => TrainConfig::paper(env.name()),
+            let opts = run.options()?;
+            let session = transport::open(&connect).map_err(|e| e.to_string())?;
+            let learner = learner::service::LearnerOptions {
+                env: opts.env,
+                method: opts.method,
+                seed: opts.seed,
+                out: opts.out.clone(),
+                config: opts.config.clone(),
+                resume: opts.resume,
+                props: opts.props,
+                progress: opts.progress,
+                eval_every: opts.eval_every,
+                max_lag,
+                batch_timeout: std::time::Duration::from_secs(batch_timeout),
+                min_actors,
             };
-            if let Some(s) = steps {
-                config.ppo.total_steps = s;
-            }
-            let props = if continuous || matches!(env, EnvKind::Xyz | EnvKind::Xyxy) {
-                PropSetKind::Continuous
-            } else {
-                PropSetKind::Train
-            };
-            let summary = train(&TrainOptions {
-                env,
-                method,
-                seed,
-                out: out.clone(),
-                config,
-                resume,
-                props,
-                progress: !quiet,
-                eval_every,
-                eval_episodes,
-            })?;
-            let last = summary.history.last();
-            println!(
-                "trained {method} on {env}: {} updates, {} steps in {:.0} s ({:.0} steps/s); last success rate {:.3}{}; weights in {}",
-                summary.updates,
-                summary.steps,
-                summary.seconds,
-                summary.steps as f64 / summary.seconds.max(1e-9),
-                last.map_or(0.0, |r| r.success_rate),
-                summary
-                    .history
-                    .iter()
-                    .rev()
-                    .find_map(|r| r.eval_success)
-                    .map_or(String::new(), |e| format!(", reach-avoid templates {e:.3}")),
-                out.join("final.safetensors").display()
+            let stop = learner::signals::stop_flag();
+            let summary =
+                learner::service::run_learner(&session, &connect.keys(), &learner, &stop)?;
+            tracing::info!(
+                stale = summary.stale,
+                rejected = summary.rejected,
+                "learner stopped"
             );
+            report(&opts, &summary);
             Ok(())
         }
         Command::Eval {
@@ -168,7 +229,7 @@ fn run(cli: Cli) -> Result<(), String> {
             episodes,
             unseen,
             render,
-            stochastic,
+            deterministic,
             seed,
         } => {
             let net: NetConfig = serde_json::from_str(
@@ -201,7 +262,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 props,
                 episodes,
                 seed,
-                deterministic: !stochastic,
+                deterministic,
                 render: render_dir.as_deref(),
             };
             let results = evaluate_kind(&req, &mut policy);

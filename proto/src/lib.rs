@@ -5,14 +5,18 @@
 //! - [`ltl`]: LTL formulae in Spot's syntax, with a parser that never panics;
 //! - [`boolean`]: the Boolean formulae that make up reach-avoid sequences.
 
+pub mod automaton;
 pub mod boolean;
+pub mod constraint;
 pub mod ltl;
 pub mod proposition;
 pub mod spaces;
 pub mod specs;
 pub mod trajectory;
+pub mod wire;
 
 pub use boolean::{BoolFormula, ReachAvoid, Sequence};
+pub use constraint::Constraint;
 pub use ltl::{Ltl, ParseError, parse_ltl};
 pub use proposition::Proposition;
 pub use spaces::{ActionSpace, ObsSpace, PredicateSpec};

@@ -62,6 +62,13 @@ pub struct TrajectoryBatch {
     pub next_values: Vec<f32>,
     /// Episodes that finished during the batch.
     pub episodes: Vec<EpisodeStats>,
+    /// The actor's curriculum state after the batch (JSON), for the learner's checkpoints.
+    pub curriculum: Option<String>,
+    /// The actor's curriculum stage (0-based) after the batch.
+    pub stage: u32,
+    /// Evaluation result, when the weights asked for one: mean success on the environment's
+    /// reach-avoid templates.
+    pub eval_success: Option<f64>,
 }
 
 impl TrajectoryBatch {

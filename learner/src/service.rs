@@ -1,0 +1,478 @@
+//! The learner as a service: trajectories in, versioned weights out, over zenoh.
+//!
+//! The learner publishes weights on `P/weights` (congestion control Block) and answers
+//! `P/weights/latest` for actors that start late or lost track; it tracks live actors by
+//! their liveliness tokens (`P/actors/*`) and gathers their batches from
+//! `P/trajectories/*`.
+//!
+//! - **Synchronous** (default): an update uses one batch per live actor, all collected with
+//!   the current weights version. Batches of other versions are dropped and counted. An actor
+//!   that dies (its token disappears) is no longer waited for, and a timeout bounds the wait
+//!   for one that hangs: the update goes on with the batches that arrived.
+//! - **Asynchronous** (`max_lag > 0`): batches up to `max_lag` versions old are used, older
+//!   ones dropped and counted; an update runs once a full batch's worth has arrived.
+//!
+//! Batches are ordered by actor id before the update, so a synchronous run is deterministic.
+//! Checkpoints are written every `checkpoint_every` updates and on SIGTERM/SIGINT; `--resume`
+//! continues from them, and the first weights after a resume tell actors to restart their
+//! episodes from the checkpoint's curriculum states.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use actor::{CurriculumState, EnvKind, PropSetKind};
+use indicatif::{ProgressBar, ProgressStyle};
+use policy::Method;
+use proto::TrajectoryBatch;
+use proto::wire::{self, Message, Reseed, Weights};
+use rand::RngCore;
+use transport::zenoh::Wait;
+use transport::{Counters, Keys, Reliable, zenoh};
+
+use crate::checkpoint::{self, Checkpoint, TrainState};
+use crate::config::TrainConfig;
+use crate::metrics::{MetricsLog, Row, plot};
+use crate::ppo::Ppo;
+use crate::setup::net_config;
+
+/// What to train and how to coordinate.
+#[derive(Clone, Debug)]
+pub struct LearnerOptions {
+    pub env: EnvKind,
+    pub method: Method,
+    pub seed: u64,
+    pub out: PathBuf,
+    pub config: TrainConfig,
+    pub resume: bool,
+    pub props: PropSetKind,
+    pub progress: bool,
+    /// Ask actors to evaluate on the reach-avoid templates every this many updates (0: never).
+    pub eval_every: usize,
+    /// Accept batches up to this many versions old (0: synchronous).
+    pub max_lag: u64,
+    /// Longest wait for an update's batches before going on with those that arrived.
+    pub batch_timeout: Duration,
+    /// The first synchronous update waits for at least this many actors (the embedded run
+    /// knows how many it started, so no update depends on who joined first); later updates
+    /// follow the actors' liveliness.
+    pub min_actors: usize,
+}
+
+/// The outcome of a run.
+#[derive(Clone, Debug)]
+pub struct TrainSummary {
+    pub updates: u64,
+    pub steps: u64,
+    pub seconds: f64,
+    pub history: Vec<Row>,
+    /// Batches dropped for being of the wrong version / malformed or of another protocol.
+    pub stale: u64,
+    pub rejected: u64,
+}
+
+struct Shared {
+    latest: Mutex<Vec<u8>>,
+    alive: Mutex<BTreeSet<u32>>,
+}
+
+fn progress_bar(show: bool, total: u64, pos: u64) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let b = ProgressBar::new(total);
+    if let Ok(style) =
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} steps  {msg}")
+    {
+        b.set_style(style.progress_chars("=> "));
+    }
+    b.set_position(pos);
+    b
+}
+
+/// Runs the learner on `session` until the step budget is spent or `stop` is set (then it
+/// checkpoints).
+pub fn run_learner(
+    session: &zenoh::Session,
+    keys: &Keys,
+    opts: &LearnerOptions,
+    stop: &AtomicBool,
+) -> Result<TrainSummary, String> {
+    let c = &opts.config;
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| format!("creating {}: {e}", opts.out.display()))?;
+    let net = net_config(opts.env, opts.method, c.paper_networks);
+    let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.seed);
+    let mut curricula: BTreeMap<u32, String> = BTreeMap::new();
+    let (mut update, mut step, mut elapsed) = (0u64, 0u64, 0.0f64);
+    // Actors restart their episodes at checkpoint boundaries; a resume restarts at the last.
+    let mut reseed: Option<Reseed> = Some(Reseed {
+        epoch: 0,
+        curricula: Vec::new(),
+    });
+    if opts.resume {
+        let ck = checkpoint::load(&opts.out)?;
+        if ck.state.env != opts.env.name() || ck.state.method != opts.method.name() {
+            return Err(format!(
+                "checkpoint in {} is {} on {}, not {} on {}",
+                opts.out.display(),
+                ck.state.method,
+                ck.state.env,
+                opts.method,
+                opts.env
+            ));
+        }
+        ppo.load_weights(&ck.weights).map_err(|e| e.to_string())?;
+        ppo.load_optimizer_state(&ck.optimizer)?;
+        ppo.set_rng(ck.state.ppo_rng.clone());
+        update = ck.state.update;
+        step = ck.state.step;
+        elapsed = ck.state.elapsed_seconds;
+        for (i, s) in ck.state.curricula.iter().enumerate() {
+            if let Ok(json) = serde_json::to_string(s) {
+                curricula.insert(i as u32, json);
+            }
+        }
+        reseed = Some(Reseed {
+            epoch: update,
+            curricula: curricula.iter().map(|(a, s)| (*a, s.clone())).collect(),
+        });
+        tracing::info!(update, version = ppo.version, "resuming from checkpoint");
+    }
+    write_run_files(opts, &net)?;
+    let mut log = MetricsLog::open(&opts.out, opts.resume).map_err(|e| e.to_string())?;
+
+    // zenoh: weights out, trajectories and liveliness in.
+    let instance = rand::rng().next_u64();
+    let _token = session
+        .liveliness()
+        .declare_token(keys.learner_alive())
+        .wait()
+        .map_err(|e| format!("declaring learner liveliness: {e}"))?;
+    let weights_pub = Reliable::declare(session, keys.weights())
+        .map_err(|e| format!("weights publisher: {e}"))?;
+    let shared = Arc::new(Shared {
+        latest: Mutex::new(Vec::new()),
+        alive: Mutex::new(BTreeSet::new()),
+    });
+    let s2 = shared.clone();
+    let _latest = session
+        .declare_queryable(keys.weights_latest())
+        .callback(move |query| {
+            let bytes = s2.latest.lock().map(|b| b.clone()).unwrap_or_default();
+            if !bytes.is_empty()
+                && let Err(e) = query.reply(query.key_expr().clone(), bytes).wait()
+            {
+                tracing::warn!("answering a weights query: {e}");
+            }
+        })
+        .wait()
+        .map_err(|e| format!("weights queryable: {e}"))?;
+    let s3 = shared.clone();
+    let _alive_sub = session
+        .liveliness()
+        .declare_subscriber(keys.all_actors())
+        .history(true)
+        .callback(move |sample| {
+            let Some(id) = Keys::actor_of(sample.key_expr().as_str()) else {
+                return;
+            };
+            if let Ok(mut alive) = s3.alive.lock() {
+                match sample.kind() {
+                    zenoh::sample::SampleKind::Put => {
+                        if alive.insert(id) {
+                            tracing::info!(actor = id, "actor joined");
+                        }
+                    }
+                    zenoh::sample::SampleKind::Delete => {
+                        if alive.remove(&id) {
+                            tracing::warn!(actor = id, "actor lost");
+                        }
+                    }
+                }
+            }
+        })
+        .wait()
+        .map_err(|e| format!("actor liveliness subscriber: {e}"))?;
+    let traj = session
+        .declare_subscriber(keys.all_trajectories())
+        .wait()
+        .map_err(|e| format!("trajectory subscriber: {e}"))?;
+    let counters = Counters::default();
+
+    let publish = |ppo: &Ppo, reseed: Option<Reseed>, evaluate: bool| -> Result<(), String> {
+        let msg = Message::Weights(Weights {
+            version: ppo.version,
+            instance,
+            safetensors: ppo.weights(),
+            reseed,
+            evaluate,
+        });
+        let bytes = wire::encode(&msg);
+        if let Ok(mut l) = shared.latest.lock() {
+            *l = bytes.clone();
+        }
+        weights_pub
+            .put(bytes)
+            .map_err(|e| format!("publishing weights: {e}"))
+    };
+
+    let total = c.ppo.total_steps;
+    let bar = progress_bar(opts.progress, total, step);
+    let start = Instant::now();
+    let want = c.ppo.batch_size();
+    publish(&ppo, reseed.take(), false)?;
+    let mut interrupted = false;
+    let mut first = true;
+    while step < total {
+        let t0 = Instant::now();
+        // Gather this update's batches.
+        let mut got: BTreeMap<u32, TrajectoryBatch> = BTreeMap::new();
+        let mut extra: Vec<TrajectoryBatch> = Vec::new();
+        let deadline = Instant::now() + opts.batch_timeout;
+        let mut last_log = Instant::now();
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                interrupted = true;
+                break;
+            }
+            let alive = shared.alive.lock().map(|a| a.clone()).unwrap_or_default();
+            let transitions: usize = got.values().chain(&extra).map(TrajectoryBatch::len).sum();
+            let needed = if first { opts.min_actors.max(1) } else { 1 };
+            let complete = if opts.max_lag == 0 {
+                got.len() >= needed && alive.iter().all(|a| got.contains_key(a))
+            } else {
+                transitions >= want
+            };
+            if complete {
+                break;
+            }
+            if Instant::now() > deadline && !got.is_empty() {
+                let missing: Vec<&u32> = alive.iter().filter(|a| !got.contains_key(a)).collect();
+                tracing::warn!(
+                    ?missing,
+                    "batch timeout: updating with the batches that arrived"
+                );
+                break;
+            }
+            if last_log.elapsed() > Duration::from_secs(10) {
+                tracing::info!(
+                    version = ppo.version,
+                    alive = alive.len(),
+                    received = got.len(),
+                    "waiting for trajectories on {}",
+                    keys.all_trajectories()
+                );
+                last_log = Instant::now();
+            }
+            let sample = match traj.recv_timeout(Duration::from_millis(100)) {
+                Ok(Some(s)) => s,
+                Ok(None) => continue,
+                Err(e) => return Err(format!("trajectory subscriber closed: {e}")),
+            };
+            let batch = match wire::decode(&sample.payload().to_bytes()) {
+                Ok(Message::Trajectory(b)) => *b,
+                Ok(other) => {
+                    counters.malformed.fetch_add(1, Ordering::Relaxed);
+                    tracing::warn!(
+                        "ignored a {} message on {}",
+                        other.kind(),
+                        sample.key_expr()
+                    );
+                    continue;
+                }
+                Err(e) => {
+                    counters.reject("trajectory batch", &e);
+                    continue;
+                }
+            };
+            if batch.obs_len != net.obs.len() || batch.action_width != net.action.width() {
+                counters.malformed.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(
+                    actor = batch.actor_id,
+                    "rejected a batch shaped for another network"
+                );
+                continue;
+            }
+            let fresh = batch.policy_version + opts.max_lag >= ppo.version
+                && batch.policy_version <= ppo.version;
+            if !fresh {
+                counters.stale.fetch_add(1, Ordering::Relaxed);
+                tracing::debug!(
+                    actor = batch.actor_id,
+                    version = batch.policy_version,
+                    "dropped a stale batch"
+                );
+                continue;
+            }
+            counters.accepted.fetch_add(1, Ordering::Relaxed);
+            if let Some(cs) = &batch.curriculum {
+                curricula.insert(batch.actor_id, cs.clone());
+            }
+            if opts.max_lag == 0 {
+                got.insert(batch.actor_id, batch);
+            } else {
+                extra.push(batch);
+            }
+        }
+        if interrupted {
+            break;
+        }
+        first = false;
+        let batches: Vec<TrajectoryBatch> = got.into_values().chain(extra).collect();
+        let stats = ppo.update(&batches);
+        update += 1;
+        let collected: u64 = batches.iter().map(|b| b.len() as u64).sum();
+        step += collected;
+
+        let episodes: Vec<&proto::EpisodeStats> =
+            batches.iter().flat_map(|b| &b.episodes).collect();
+        let k = episodes.len().max(1) as f64;
+        let evals: Vec<f64> = batches.iter().filter_map(|b| b.eval_success).collect();
+        let dt = t0.elapsed().as_secs_f64();
+        let row = Row {
+            update,
+            step,
+            seconds: elapsed + start.elapsed().as_secs_f64(),
+            steps_per_second: collected as f64 / dt.max(1e-9),
+            episodes: episodes.len(),
+            success_rate: episodes.iter().filter(|e| e.success).count() as f64 / k,
+            mean_return: episodes.iter().map(|e| f64::from(e.ret)).sum::<f64>() / k,
+            mean_length: episodes.iter().map(|e| f64::from(e.length)).sum::<f64>() / k,
+            stage: batches
+                .iter()
+                .map(|b| b.stage as usize + 1)
+                .min()
+                .unwrap_or(1),
+            policy_loss: f64::from(stats.policy_loss),
+            value_loss: f64::from(stats.value_loss),
+            entropy: f64::from(stats.entropy),
+            approx_kl: f64::from(stats.approx_kl),
+            clip_fraction: f64::from(stats.clip_fraction),
+            grad_norm: f64::from(stats.grad_norm),
+            explained_variance: f64::from(stats.explained_variance),
+            eval_success: (!evals.is_empty())
+                .then(|| evals.iter().sum::<f64>() / evals.len() as f64),
+        };
+        bar.set_position(step.min(total));
+        bar.set_message(format!(
+            "{:.0} steps/s  success {:.2}  stage {}{}",
+            row.steps_per_second,
+            row.success_rate,
+            row.stage,
+            row.eval_success
+                .map_or(String::new(), |e| format!("  eval {e:.2}"))
+        ));
+        log.push(row).map_err(|e| e.to_string())?;
+
+        let boundary =
+            c.checkpoint_every > 0 && update % c.checkpoint_every as u64 == 0 && step < total;
+        if boundary {
+            save(
+                opts,
+                &ppo,
+                update,
+                step,
+                elapsed + start.elapsed().as_secs_f64(),
+                &curricula,
+            )?;
+            reseed = Some(Reseed {
+                epoch: update,
+                curricula: curricula.iter().map(|(a, s)| (*a, s.clone())).collect(),
+            });
+        }
+        if step < total {
+            // Evaluation results come back with the next batches.
+            let evaluate = opts.eval_every > 0 && update % opts.eval_every as u64 == 0;
+            publish(&ppo, reseed.take(), evaluate)?;
+        }
+    }
+    bar.finish();
+    let secs = elapsed + start.elapsed().as_secs_f64();
+    if interrupted {
+        tracing::info!(update, "stopping: writing a checkpoint");
+        save(opts, &ppo, update, step, secs, &curricula)?;
+    } else {
+        std::fs::write(opts.out.join("final.safetensors"), ppo.weights())
+            .map_err(|e| e.to_string())?;
+    }
+    if let Err(e) = plot(
+        &log.history,
+        &format!("{} on {}", opts.method, opts.env),
+        &opts.out.join("curves.png"),
+    ) {
+        tracing::warn!("learning curves not drawn: {e}");
+    }
+    let (_, wrong, malformed, stale) = counters.snapshot();
+    Ok(TrainSummary {
+        updates: update,
+        steps: step,
+        seconds: secs,
+        history: log.history.clone(),
+        stale,
+        rejected: wrong + malformed,
+    })
+}
+
+fn write_run_files(opts: &LearnerOptions, net: &policy::NetConfig) -> Result<(), String> {
+    let err = |e: std::io::Error| e.to_string();
+    std::fs::write(
+        opts.out.join("config.toml"),
+        toml::to_string(&opts.config).map_err(|e| e.to_string())?,
+    )
+    .map_err(err)?;
+    let run_info = serde_json::json!({
+        "env": opts.env.name(),
+        "method": opts.method.name(),
+        "seed": opts.seed,
+        "props": format!("{:?}", opts.props).to_lowercase(),
+    });
+    std::fs::write(opts.out.join("run.json"), run_info.to_string()).map_err(err)?;
+    std::fs::write(
+        opts.out.join("net.json"),
+        serde_json::to_string_pretty(net).map_err(|e| e.to_string())?,
+    )
+    .map_err(err)
+}
+
+fn save(
+    opts: &LearnerOptions,
+    ppo: &Ppo,
+    update: u64,
+    step: u64,
+    elapsed: f64,
+    curricula: &BTreeMap<u32, String>,
+) -> Result<(), String> {
+    // Curriculum states are indexed by actor id; missing actors keep their own.
+    let max = curricula.keys().next_back().map_or(0, |&a| a as usize + 1);
+    let mut states: Vec<CurriculumState> = Vec::with_capacity(max);
+    for a in 0..max as u32 {
+        match curricula.get(&a).and_then(|s| serde_json::from_str(s).ok()) {
+            Some(s) => states.push(s),
+            None => break,
+        }
+    }
+    let state = TrainState {
+        env: opts.env.name().to_string(),
+        method: opts.method.name().to_string(),
+        seed: opts.seed,
+        update,
+        step,
+        version: ppo.version,
+        elapsed_seconds: elapsed,
+        ppo_rng: ppo.rng().clone(),
+        curricula: states,
+        config: opts.config.clone(),
+        props: format!("{:?}", opts.props).to_lowercase(),
+    };
+    checkpoint::save(
+        &opts.out,
+        &Checkpoint {
+            state,
+            weights: ppo.weights(),
+            optimizer: ppo.optimizer_state()?,
+        },
+    )
+}

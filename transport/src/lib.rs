@@ -1,0 +1,212 @@
+//! The zenoh side of PlatoLTL, shared by the automaton service, actors and the learner.
+//!
+//! - [`keys`]: every key expression, in one place, under a run prefix so several runs can
+//!   share a router;
+//! - [`ConnectArgs`]: the one way all binaries connect (`--connect`, `--listen`, `--config`,
+//!   `--prefix`), and [`open`];
+//! - [`Reliable`]: publishing with `CongestionControl::Block`, since the default `Drop`
+//!   silently loses large messages;
+//! - [`Counters`]: what a service rejected, for logs and tests.
+//!
+//! Sessions are used synchronously (`zenoh::Wait`): the training loops are CPU-bound and
+//! single-threaded, and zenoh runs its own runtime underneath.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use clap::Args;
+pub use zenoh;
+use zenoh::Wait;
+use zenoh::qos::CongestionControl;
+
+pub mod keys;
+
+pub use keys::Keys;
+
+/// How a process joins the zenoh network. All three binaries take these flags.
+#[derive(Args, Clone, Debug, Default)]
+pub struct ConnectArgs {
+    /// Endpoints to connect to, e.g. `tcp/127.0.0.1:7447` (repeatable).
+    #[arg(long = "connect", value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447` (repeatable).
+    #[arg(long = "listen", value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// A zenoh JSON5 configuration file; `--connect`/`--listen` are applied on top.
+    #[arg(long = "config", value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Key prefix of this run, so several runs can share a router.
+    #[arg(long = "prefix", default_value = keys::DEFAULT_PREFIX)]
+    pub prefix: String,
+}
+
+/// Why a session could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum ConnectError {
+    #[error("reading zenoh config {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("invalid zenoh configuration: {0}")]
+    Config(String),
+    #[error("opening the zenoh session: {0}")]
+    Open(String),
+}
+
+impl ConnectArgs {
+    /// Peer mode with multicast scouting off and only the given endpoints: nothing leaves the
+    /// machine unless asked to.
+    pub fn zenoh_config(&self) -> Result<zenoh::Config, ConnectError> {
+        let mut config = match &self.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(|source| ConnectError::Read {
+                    path: path.display().to_string(),
+                    source,
+                })?;
+                zenoh::Config::from_json5(&text).map_err(|e| ConnectError::Config(e.to_string()))?
+            }
+            None => {
+                let mut c = zenoh::Config::default();
+                let set = |c: &mut zenoh::Config, k: &str, v: &str| {
+                    c.insert_json5(k, v)
+                        .map_err(|e| ConnectError::Config(format!("{k}: {e}")))
+                };
+                set(&mut c, "mode", "\"peer\"")?;
+                set(&mut c, "scouting/multicast/enabled", "false")?;
+                set(&mut c, "listen/endpoints", "[]")?;
+                c
+            }
+        };
+        let list = |v: &[String]| {
+            serde_json::to_string(v).map_err(|e| ConnectError::Config(e.to_string()))
+        };
+        if !self.connect.is_empty() {
+            config
+                .insert_json5("connect/endpoints", &list(&self.connect)?)
+                .map_err(|e| ConnectError::Config(format!("connect: {e}")))?;
+        }
+        if !self.listen.is_empty() {
+            config
+                .insert_json5("listen/endpoints", &list(&self.listen)?)
+                .map_err(|e| ConnectError::Config(format!("listen: {e}")))?;
+        }
+        Ok(config)
+    }
+
+    pub fn keys(&self) -> Keys {
+        Keys::new(&self.prefix)
+    }
+}
+
+/// Opens a session as `args` say.
+pub fn open(args: &ConnectArgs) -> Result<zenoh::Session, ConnectError> {
+    let config = args.zenoh_config()?;
+    zenoh::open(config)
+        .wait()
+        .map_err(|e| ConnectError::Open(e.to_string()))
+}
+
+/// A publisher that blocks under congestion rather than dropping.
+pub struct Reliable {
+    publisher: zenoh::pubsub::Publisher<'static>,
+}
+
+impl Reliable {
+    pub fn declare(session: &zenoh::Session, key: String) -> zenoh::Result<Self> {
+        let publisher = session
+            .declare_publisher(key)
+            .congestion_control(CongestionControl::Block)
+            .wait()?;
+        Ok(Reliable { publisher })
+    }
+
+    pub fn put(&self, bytes: Vec<u8>) -> zenoh::Result<()> {
+        self.publisher.put(bytes).wait()
+    }
+}
+
+/// Counts of messages a service refused, by reason.
+#[derive(Debug, Default)]
+pub struct Counters {
+    pub wrong_version: AtomicU64,
+    pub malformed: AtomicU64,
+    pub stale: AtomicU64,
+    pub accepted: AtomicU64,
+}
+
+impl Counters {
+    /// Records a refused message and logs why.
+    pub fn reject(&self, what: &str, err: &proto::wire::WireError) {
+        match err {
+            proto::wire::WireError::Version { got, expected } => {
+                self.wrong_version.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(
+                    "rejected a {what} from protocol version {got} (this build speaks {expected})"
+                );
+            }
+            e => {
+                self.malformed.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!("rejected a malformed {what}: {e}");
+            }
+        }
+    }
+
+    pub fn snapshot(&self) -> (u64, u64, u64, u64) {
+        (
+            self.accepted.load(Ordering::Relaxed),
+            self.wrong_version.load(Ordering::Relaxed),
+            self.malformed.load(Ordering::Relaxed),
+            self.stale.load(Ordering::Relaxed),
+        )
+    }
+}
+
+/// Exponential backoff for reconnect loops: 100 ms doubling to `max`.
+pub struct Backoff {
+    next: Duration,
+    max: Duration,
+}
+
+impl Backoff {
+    pub fn new(max: Duration) -> Self {
+        Backoff {
+            next: Duration::from_millis(100),
+            max,
+        }
+    }
+
+    /// Sleeps, then lengthens the next wait.
+    pub fn wait(&mut self) {
+        std::thread::sleep(self.next);
+        self.next = (self.next * 2).min(self.max);
+    }
+
+    pub fn reset(&mut self) {
+        self.next = Duration::from_millis(100);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_config_is_a_quiet_peer() {
+        let args = ConnectArgs {
+            connect: vec!["tcp/127.0.0.1:17447".into()],
+            prefix: "run1".into(),
+            ..ConnectArgs::default()
+        };
+        let c = args.zenoh_config().unwrap();
+        let json = format!("{c}");
+        assert!(json.contains("17447"), "{json}");
+        assert_eq!(args.keys().ldba(), "run1/automaton/ldba");
+        let bad = ConnectArgs {
+            config: Some("/nonexistent/zenoh.json5".into()),
+            ..ConnectArgs::default()
+        };
+        assert!(bad.zenoh_config().is_err());
+    }
+}
