@@ -3,7 +3,7 @@
 # processes on loopback, stopped together.
 #
 #   deploy/launch.sh --env xyz --method plato --actors 2 --out runs/xyz-mp [--steps N]
-#                    [--config FILE] [--seed S] [--port P] [--resume] [--bin DIR]
+#                    [--train-config FILE] [--seed S] [--port P] [--resume] [--bin DIR]
 #
 # Endpoints: the learner listens on tcp/127.0.0.1:P, the automaton service on P+1; actors
 # connect to both (deploy/zenoh/*.json5 describe the same topology for the default port).
@@ -19,7 +19,7 @@ while [ $# -gt 0 ]; do
     --actors) actors=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --steps) steps=$2; shift 2 ;;
-    --config) config=$2; shift 2 ;;
+    --train-config) config=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;
     --port) port=$2; shift 2 ;;
     --resume) resume=--resume; shift ;;
@@ -61,7 +61,7 @@ pids+=($!)
 args=(serve --listen "$learner_ep" --connect "$automaton_ep" --env "$env" --method "$method"
       --seed "$seed" --out "$out" --min-actors "$actors" --quiet)
 [ -n "$steps" ] && args+=(--steps "$steps")
-[ -n "$config" ] && args+=(--config "$config")
+[ -n "$config" ] && args+=(--train-config "$config")
 [ -n "$resume" ] && args+=("$resume")
 "$bin/learner" "${args[@]}" >"$out/logs/learner.log" 2>&1 &
 learner_pid=$!

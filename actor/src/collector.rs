@@ -139,6 +139,8 @@ impl Collector {
             values: Vec::with_capacity(num_steps * n),
             rewards: Vec::with_capacity(num_steps * n),
             dones: Vec::with_capacity(num_steps * n),
+            truncated: Vec::with_capacity(num_steps * n),
+            final_values: Vec::with_capacity(num_steps * n),
             context_of: Vec::with_capacity(num_steps * n),
             ..TrajectoryBatch::default()
         };
@@ -177,10 +179,26 @@ impl Collector {
                 tracing::error!(%e, "vectorised step refused its buffers");
             }
             batch.rewards.extend_from_slice(self.vec.rewards());
-            for i in 0..n {
+            // Time-limit truncations: the critic's value of the episode's last state (under
+            // the context it ended with), so the learner can bootstrap through the cut.
+            let cut: Vec<usize> = (0..n).filter(|&i| self.vec.truncated()[i]).collect();
+            let mut finals = vec![0f32; n];
+            if !cut.is_empty() {
+                let obs: Vec<f32> = cut
+                    .iter()
+                    .flat_map(|&i| self.vec.final_obs(i).iter().copied())
+                    .collect();
+                let ctxs: Vec<&Context> = cut.iter().map(|&i| &self.contexts[i]).collect();
+                for (k, v) in self.policy.values(&obs, &ctxs).into_iter().enumerate() {
+                    finals[cut[k]] = v;
+                }
+            }
+            for (i, &fin) in finals.iter().enumerate() {
                 batch
                     .dones
                     .push(self.vec.terminated()[i] || self.vec.truncated()[i]);
+                batch.truncated.push(self.vec.truncated()[i]);
+                batch.final_values.push(fin);
                 if self.vec.changed()[i] {
                     self.contexts[i] = task_context(self.vec.task(i));
                 }

@@ -158,6 +158,8 @@ fn main() {
             .map(|i| if i % 50 == 0 { 1.0 } else { 0.0 })
             .collect(),
         dones: (0..n).map(|i| i % 50 == 0).collect(),
+        truncated: vec![false; n],
+        final_values: vec![0.0; n],
         context_of: (0..n).map(|i| (i % contexts.len()) as u32).collect(),
         contexts,
         next_values: vec![0.0; 128],

@@ -53,8 +53,9 @@ struct RunArgs {
     /// Run directory.
     #[arg(long)]
     out: PathBuf,
-    /// TOML configuration (default: the paper's values for the environment).
-    #[arg(long)]
+    /// Training configuration, TOML (default: the paper's values for the environment, as in
+    /// learner/configs/ENV.toml). Not `--config`, which names a zenoh configuration.
+    #[arg(id = "train_config", long = "train-config", value_name = "FILE")]
     config: Option<PathBuf>,
     /// Continue from the run directory's checkpoint.
     #[arg(long)]
@@ -312,5 +313,14 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn cli_is_consistent() {
+        use clap::CommandFactory;
+        super::Cli::command().debug_assert();
     }
 }

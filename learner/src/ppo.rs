@@ -65,7 +65,9 @@ struct Rollout {
 }
 
 /// Generalised advantage estimation over one batch (step-major, `dones[t]` ends the episode
-/// after step `t`). Returns (advantages, returns).
+/// after step `t`). An episode cut by the time limit bootstraps from the critic's value of its
+/// last state (`final_values`) instead of counting as terminal. Returns (advantages,
+/// returns).
 pub fn gae(batch: &TrajectoryBatch, gamma: f32, lambda: f32) -> (Vec<f32>, Vec<f32>) {
     let (t_max, n) = (batch.num_steps, batch.num_envs);
     let mut adv = vec![0f32; t_max * n];
@@ -79,7 +81,12 @@ pub fn gae(batch: &TrajectoryBatch, gamma: f32, lambda: f32) -> (Vec<f32>, Vec<f
                 batch.values[i + n]
             };
             let nonterminal = if batch.dones[i] { 0.0 } else { 1.0 };
-            let delta = batch.rewards[i] + gamma * next_value * nonterminal - batch.values[i];
+            let bootstrap = if batch.dones[i] && batch.truncated.get(i).copied().unwrap_or(false) {
+                batch.final_values.get(i).copied().unwrap_or(0.0)
+            } else {
+                next_value * nonterminal
+            };
+            let delta = batch.rewards[i] + gamma * bootstrap - batch.values[i];
             last = delta + gamma * lambda * nonterminal * last;
             adv[i] = last;
         }
@@ -411,6 +418,8 @@ mod tests {
             rewards: vec![1.0, 0.0, 2.0],
             values: vec![0.5, 0.25, 1.0],
             dones: vec![false, true, false],
+            truncated: vec![false, false, false],
+            final_values: vec![0.0; 3],
             next_values: vec![3.0],
             ..TrajectoryBatch::default()
         };
@@ -429,5 +438,16 @@ mod tests {
             );
             assert!((ret[i] - (want[i] + b.values[i])).abs() < 1e-6);
         }
+        // The same episode cut by the time limit after step 1 bootstraps from its last state.
+        let cut = TrajectoryBatch {
+            truncated: vec![false, true, false],
+            final_values: vec![0.0, 0.75, 0.0],
+            ..b
+        };
+        let (adv, _) = gae(&cut, g, l);
+        let d1 = 0.0 + g * 0.75 - 0.25;
+        assert!((adv[1] - d1).abs() < 1e-6);
+        assert!((adv[0] - (d0 + g * l * d1)).abs() < 1e-6);
+        assert!((adv[2] - d2).abs() < 1e-6);
     }
 }

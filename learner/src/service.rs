@@ -405,7 +405,20 @@ pub fn run_learner(
     ) {
         tracing::warn!("learning curves not drawn: {e}");
     }
-    let (_, wrong, malformed, stale) = counters.snapshot();
+    let (accepted, wrong, malformed, stale) = counters.snapshot();
+    let stats = serde_json::json!({
+        "updates": update,
+        "steps": step,
+        "version": ppo.version,
+        "accepted": accepted,
+        "wrong_version": wrong,
+        "malformed": malformed,
+        "stale": stale,
+        "interrupted": interrupted,
+    });
+    if let Err(e) = std::fs::write(opts.out.join("learner-stats.json"), stats.to_string()) {
+        tracing::warn!("writing learner-stats.json: {e}");
+    }
     Ok(TrainSummary {
         updates: update,
         steps: step,

@@ -55,6 +55,11 @@ pub struct TrajectoryBatch {
     pub rewards: Vec<f32>,
     /// The episode ended with this transition (success, violation or time limit).
     pub dones: Vec<bool>,
+    /// The episode ended by the time limit, not by the task: the return continues beyond it,
+    /// and `final_values` estimates it.
+    pub truncated: Vec<bool>,
+    /// Critic value of the last state of a truncated episode (0 elsewhere), for bootstrapping.
+    pub final_values: Vec<f32>,
     /// Index into `contexts` per transition.
     pub context_of: Vec<u32>,
     pub contexts: Vec<Context>,
@@ -93,6 +98,8 @@ impl TrajectoryBatch {
             ("values", self.values.len(), n),
             ("rewards", self.rewards.len(), n),
             ("dones", self.dones.len(), n),
+            ("truncated", self.truncated.len(), n),
+            ("final_values", self.final_values.len(), n),
             ("context_of", self.context_of.len(), n),
             ("next_values", self.next_values.len(), self.num_envs),
         ];

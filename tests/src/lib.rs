@@ -1,1 +1,299 @@
-//! End-to-end tests live in tests/tests/.
+//! Harness for end-to-end tests: the real binaries as processes on loopback, free ports, logs
+//! in a temporary directory, and polling helpers. The tests live in `tests/tests/`.
+
+use std::io::Read;
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A workspace binary, next to the test executable's `deps/` directory.
+pub fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps");
+    let p = dir.join(name);
+    assert!(
+        p.exists(),
+        "{} is not built (cargo build --release --workspace)",
+        p.display()
+    );
+    p
+}
+
+/// A TCP port nobody listens on right now.
+pub fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+pub fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// A running process, killed when dropped. Its output goes to `logs/NAME.log`.
+pub struct Proc {
+    pub name: String,
+    child: Child,
+    log: PathBuf,
+}
+
+impl Proc {
+    pub fn spawn(logs: &Path, name: &str, program: &Path, args: &[String]) -> Proc {
+        std::fs::create_dir_all(logs).expect("log directory");
+        let log = logs.join(format!("{name}.log"));
+        let file = std::fs::File::create(&log).expect("log file");
+        let err = file.try_clone().expect("log file handle");
+        let child = Command::new(program)
+            .args(args)
+            .env("RUST_LOG", "info")
+            .stdin(Stdio::null())
+            .stdout(file)
+            .stderr(err)
+            .spawn()
+            .unwrap_or_else(|e| panic!("starting {}: {e}", program.display()));
+        Proc {
+            name: name.to_string(),
+            child,
+            log,
+        }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Whether the process still runs.
+    pub fn alive(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+
+    /// Sends a signal (`-9`, `-TERM`, ...).
+    pub fn signal(&self, sig: &str) {
+        let _ = Command::new("kill")
+            .args([sig, &self.pid().to_string()])
+            .status();
+    }
+
+    /// Waits for the process to exit; its exit code, or `None` if it did not within `within`.
+    pub fn wait(&mut self, within: Duration) -> Option<i32> {
+        let start = Instant::now();
+        while start.elapsed() < within {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                return Some(status.code().unwrap_or(-1));
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        None
+    }
+
+    pub fn log(&self) -> String {
+        let mut s = String::new();
+        if let Ok(mut f) = std::fs::File::open(&self.log) {
+            let _ = f.read_to_string(&mut s);
+        }
+        s
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if self.alive() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Polls `cond` until it holds or `within` passes.
+pub fn wait_until(within: Duration, mut cond: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < within {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    cond()
+}
+
+/// Rows of a run's metrics.csv (updates logged so far).
+pub fn metric_rows(run: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(run.join("metrics.csv"))
+        .map(|t| {
+            t.lines()
+                .skip(1)
+                .map(|l| l.split(',').map(str::to_string).collect())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// A training configuration small enough for tests: small networks, 8 environments of
+/// 32 steps per update.
+pub fn tiny_config(dir: &Path, updates: u64, checkpoint_every: u64) -> PathBuf {
+    let text = format!(
+        "paper_networks = false\nnum_actors = 2\ncheckpoint_every = {checkpoint_every}\n\n[ppo]\nnum_envs = 8\nnum_steps = 32\nepochs = 2\nminibatch_size = 128\ngamma = 0.98\ngae_lambda = 0.95\nent_coef = 0.003\nvf_coef = 0.5\nmax_grad_norm = 1.0\nclip_coef = 0.2\nlearning_rate = 0.003\nadam_eps = 1e-08\ntotal_steps = {}\nmax_episode_length = 60\nnorm_adv = false\nclip_vloss = true\n",
+        updates * 8 * 32
+    );
+    let p = dir.join("train.toml");
+    std::fs::write(&p, text).expect("config file");
+    p
+}
+
+/// A scratch directory for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("plato-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("scratch directory");
+    d
+}
+
+/// The three services of a run on loopback.
+pub struct Cluster {
+    pub dir: PathBuf,
+    pub run: PathBuf,
+    pub learner_port: u16,
+    pub automaton_port: u16,
+    pub config: PathBuf,
+    pub automaton: Option<Proc>,
+    pub learner: Option<Proc>,
+    pub actors: Vec<Proc>,
+}
+
+impl Cluster {
+    pub fn new(name: &str, updates: u64, checkpoint_every: u64) -> Cluster {
+        let dir = scratch(name);
+        let config = tiny_config(&dir, updates, checkpoint_every);
+        Cluster {
+            run: dir.join("run"),
+            learner_port: free_port(),
+            automaton_port: free_port(),
+            config,
+            dir,
+            automaton: None,
+            learner: None,
+            actors: Vec::new(),
+        }
+    }
+
+    pub fn start_automaton(&mut self) {
+        let args = vec![
+            "serve".into(),
+            "--listen".into(),
+            endpoint(self.automaton_port),
+        ];
+        self.automaton = Some(Proc::spawn(
+            &self.dir.join("logs"),
+            "automaton",
+            &bin("automaton-service"),
+            &args,
+        ));
+    }
+
+    pub fn start_learner(&mut self, extra: &[&str]) {
+        let mut args: Vec<String> = [
+            "serve",
+            "--listen",
+            &endpoint(self.learner_port),
+            "--connect",
+            &endpoint(self.automaton_port),
+            "--env",
+            "xyz",
+            "--method",
+            "plato",
+            "--seed",
+            "1",
+            "--quiet",
+            "--batch-timeout",
+            "5",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        args.push("--out".into());
+        args.push(self.run.display().to_string());
+        args.push("--train-config".into());
+        args.push(self.config.display().to_string());
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let n = self.learner.as_ref().map_or(0, |_| 1);
+        self.learner = Some(Proc::spawn(
+            &self.dir.join("logs"),
+            &format!("learner-{n}"),
+            &bin("learner"),
+            &args,
+        ));
+    }
+
+    pub fn start_actor(&mut self, id: u32) {
+        self.start_actor_with(id, &[]);
+    }
+
+    /// An actor with extra arguments (e.g. `--listen` so that a test can reach it directly:
+    /// peers do not route for each other).
+    pub fn start_actor_with(&mut self, id: u32, extra: &[&str]) {
+        let mut args: Vec<String> = [
+            "serve",
+            "--connect",
+            &endpoint(self.learner_port),
+            "--connect",
+            &endpoint(self.automaton_port),
+            "--env",
+            "xyz",
+            "--id",
+            &id.to_string(),
+            "--num-envs",
+            "4",
+            "--num-steps",
+            "32",
+            "--seed",
+            "1",
+            "--max-episode-length",
+            "60",
+            "--eval-episodes",
+            "2",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let p = Proc::spawn(
+            &self.dir.join("logs"),
+            &format!("actor-{id}"),
+            &bin("actor"),
+            &args,
+        );
+        self.actors.push(p);
+    }
+
+    /// Logs of every process, for failure messages.
+    pub fn logs(&self) -> String {
+        let mut out = String::new();
+        for p in self
+            .automaton
+            .iter()
+            .chain(self.learner.iter())
+            .chain(self.actors.iter())
+        {
+            let log = p.log();
+            let tail: Vec<&str> = log.lines().rev().take(15).collect();
+            out.push_str(&format!("--- {} ---\n", p.name));
+            for l in tail.into_iter().rev() {
+                out.push_str(l);
+                out.push('\n');
+            }
+        }
+        out
+    }
+
+    pub fn stats(&self) -> serde_json::Value {
+        std::fs::read_to_string(self.run.join("learner-stats.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or(serde_json::Value::Null)
+    }
+}
