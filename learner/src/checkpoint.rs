@@ -96,3 +96,38 @@ pub fn weights(run: &Path) -> Result<Vec<u8>, String> {
     }
     load(run).map(|c| c.weights)
 }
+
+/// The best in-training evaluation so far (`RUN/best.json`), if any.
+pub fn best_eval(run: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(run.join("best.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["eval_success"].as_f64()
+}
+
+/// Keeps the weights with the best in-training evaluation: `RUN/best.safetensors`, and
+/// `RUN/best.json` with their version, step and success rate.
+pub fn save_best(
+    run: &Path,
+    weights: &[u8],
+    version: u64,
+    step: u64,
+    success: f64,
+) -> Result<(), String> {
+    let err = |e: std::io::Error| format!("writing best weights in {}: {e}", run.display());
+    let tmp = run.join("best.safetensors.tmp");
+    std::fs::write(&tmp, weights).map_err(err)?;
+    std::fs::rename(&tmp, run.join("best.safetensors")).map_err(err)?;
+    let json = serde_json::json!({ "version": version, "step": step, "eval_success": success });
+    std::fs::write(run.join("best.json"), json.to_string()).map_err(err)
+}
+
+/// Which weights of a run to load: `latest` (final, else the checkpoint's), `best` (best
+/// in-training evaluation), or a safetensors file.
+pub fn select_weights(run: &Path, which: &str) -> Result<Vec<u8>, String> {
+    let read = |p: PathBuf| std::fs::read(&p).map_err(|e| format!("reading {}: {e}", p.display()));
+    match which {
+        "latest" => weights(run),
+        "best" => read(run.join("best.safetensors")),
+        path => read(PathBuf::from(path)),
+    }
+}

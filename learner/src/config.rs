@@ -167,6 +167,23 @@ mod tests {
                 "{env}"
             );
         }
+        // The CPU configs change the rollout size and budget only.
+        for env in ["xyz", "fallout"] {
+            let text = std::fs::read_to_string(format!(
+                "{}/configs/{env}-cpu.toml",
+                env!("CARGO_MANIFEST_DIR")
+            ))
+            .unwrap();
+            let mut cpu = TrainConfig::from_toml(&text).unwrap();
+            let paper = TrainConfig::paper(env);
+            assert!(cpu.ppo.batch_size() < paper.ppo.batch_size(), "{env}");
+            cpu.ppo.num_envs = paper.ppo.num_envs;
+            cpu.ppo.num_steps = paper.ppo.num_steps;
+            cpu.ppo.minibatch_size = paper.ppo.minibatch_size;
+            cpu.ppo.total_steps = paper.ppo.total_steps;
+            cpu.checkpoint_every = paper.checkpoint_every;
+            assert_eq!(cpu, paper, "{env}-cpu.toml");
+        }
         assert!(TrainConfig::from_toml("[ppo]\nnum_envs = 0").is_err());
         let mut c = TrainConfig::paper("xyz");
         c.ppo.num_envs = 0;

@@ -179,6 +179,10 @@ enum Command {
         deterministic: bool,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Which weights: `latest` (final, else the checkpoint's), `best` (best in-training
+        /// evaluation, RUN/best.safetensors) or a safetensors file.
+        #[arg(long, default_value = "latest")]
+        weights: String,
     },
 }
 
@@ -232,6 +236,7 @@ fn run(cli: Cli) -> Result<(), String> {
             render,
             deterministic,
             seed,
+            weights,
         } => {
             let net: NetConfig = serde_json::from_str(
                 &std::fs::read_to_string(run.join("net.json"))
@@ -239,7 +244,7 @@ fn run(cli: Cli) -> Result<(), String> {
             )
             .map_err(|e| e.to_string())?;
             let env = env_of(&run)?;
-            let weights = checkpoint::weights(&run)?;
+            let weights = checkpoint::select_weights(&run, &weights)?;
             let mut policy = load_policy(&net, &weights)?;
             let kind = match specs {
                 Specs::ReachAvoid => SpecKind::ReachAvoid,

@@ -224,6 +224,9 @@ pub fn run_learner(
     let start = Instant::now();
     let want = c.ppo.batch_size();
     publish(&ppo, reseed.take(), false)?;
+    // The weights under evaluation, kept until their results arrive so the best are saved.
+    let mut evaluating: Option<(u64, u64, Vec<u8>)> = None;
+    let mut best = checkpoint::best_eval(&opts.out);
     let mut interrupted = false;
     let mut first = true;
     while step < total {
@@ -365,6 +368,13 @@ pub fn run_learner(
             row.eval_success
                 .map_or(String::new(), |e| format!("  eval {e:.2}"))
         ));
+        if let Some(success) = row.eval_success
+            && let Some((version, at_step, weights)) = evaluating.take()
+            && best.is_none_or(|b| success > b)
+        {
+            checkpoint::save_best(&opts.out, &weights, version, at_step, success)?;
+            best = Some(success);
+        }
         log.push(row).map_err(|e| e.to_string())?;
 
         let boundary =
@@ -386,6 +396,9 @@ pub fn run_learner(
         if step < total {
             // Evaluation results come back with the next batches.
             let evaluate = opts.eval_every > 0 && update % opts.eval_every as u64 == 0;
+            if evaluate {
+                evaluating = Some((ppo.version, step, ppo.weights()));
+            }
             publish(&ppo, reseed.take(), evaluate)?;
         }
     }

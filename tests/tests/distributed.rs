@@ -175,6 +175,23 @@ fn actors_recover_when_the_automaton_service_restarts() {
         rows.iter().rev().take(5).any(|r| !r[16].is_empty()),
         "no evaluations after the restart"
     );
+    // The best-evaluated weights are kept, with the best success of the run.
+    let best_row = rows
+        .iter()
+        .filter_map(|r| r[16].parse::<f64>().ok())
+        .fold(f64::MIN, f64::max);
+    let best: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(c.run.join("best.json")).expect("best.json"))
+            .expect("json");
+    assert!(
+        (best["eval_success"].as_f64().unwrap_or(-1.0) - best_row).abs() < 1e-3,
+        "{best} vs {best_row}"
+    );
+    assert!(
+        std::fs::metadata(c.run.join("best.safetensors"))
+            .map(|m| m.len() > 0)
+            .unwrap_or(false)
+    );
     assert!(c.actors.iter_mut().all(|a| a.alive()), "{}", c.logs());
 }
 
