@@ -29,6 +29,11 @@ pub struct PpoConfig {
     pub norm_adv: bool,
     /// Clip the value loss around the old values, as CleanRL does.
     pub clip_vloss: bool,
+    /// Bootstrap time-limit truncations from the critic's value of the last state. The
+    /// paper's code (torch_ac) treats them as terminal, and so do we by default: on our tiny
+    /// smoke task bootstrapping made the policy collapse after it had learned.
+    #[serde(default)]
+    pub bootstrap_truncated: bool,
 }
 
 impl PpoConfig {
@@ -51,6 +56,7 @@ impl PpoConfig {
             max_episode_length: 1000,
             norm_adv: false,
             clip_vloss: true,
+            bootstrap_truncated: false,
         }
     }
 

@@ -65,10 +65,15 @@ struct Rollout {
 }
 
 /// Generalised advantage estimation over one batch (step-major, `dones[t]` ends the episode
-/// after step `t`). An episode cut by the time limit bootstraps from the critic's value of its
-/// last state (`final_values`) instead of counting as terminal. Returns (advantages,
-/// returns).
-pub fn gae(batch: &TrajectoryBatch, gamma: f32, lambda: f32) -> (Vec<f32>, Vec<f32>) {
+/// after step `t`). With `bootstrap_truncated`, an episode cut by the time limit bootstraps
+/// from the critic's value of its last state (`final_values`) instead of counting as
+/// terminal. Returns (advantages, returns).
+pub fn gae(
+    batch: &TrajectoryBatch,
+    gamma: f32,
+    lambda: f32,
+    bootstrap_truncated: bool,
+) -> (Vec<f32>, Vec<f32>) {
     let (t_max, n) = (batch.num_steps, batch.num_envs);
     let mut adv = vec![0f32; t_max * n];
     for e in 0..n {
@@ -81,7 +86,10 @@ pub fn gae(batch: &TrajectoryBatch, gamma: f32, lambda: f32) -> (Vec<f32>, Vec<f
                 batch.values[i + n]
             };
             let nonterminal = if batch.dones[i] { 0.0 } else { 1.0 };
-            let bootstrap = if batch.dones[i] && batch.truncated.get(i).copied().unwrap_or(false) {
+            let bootstrap = if bootstrap_truncated
+                && batch.dones[i]
+                && batch.truncated.get(i).copied().unwrap_or(false)
+            {
                 batch.final_values.get(i).copied().unwrap_or(0.0)
             } else {
                 next_value * nonterminal
@@ -200,7 +208,12 @@ impl Ppo {
         };
         let mut ids: FxHashMap<Context, usize> = FxHashMap::default();
         for b in batches {
-            let (adv, ret) = gae(b, self.config.gamma, self.config.gae_lambda);
+            let (adv, ret) = gae(
+                b,
+                self.config.gamma,
+                self.config.gae_lambda,
+                self.config.bootstrap_truncated,
+            );
             let local: Vec<usize> = b
                 .contexts
                 .iter()
@@ -424,7 +437,7 @@ mod tests {
             ..TrajectoryBatch::default()
         };
         let (g, l) = (0.9f32, 0.8f32);
-        let (adv, ret) = gae(&b, g, l);
+        let (adv, ret) = gae(&b, g, l, true);
         let d2 = 2.0 + g * 3.0 - 1.0;
         let d1 = 0.0 - 0.25; // terminal: no bootstrap
         let d0 = 1.0 + g * 0.25 - 0.5;
@@ -444,7 +457,12 @@ mod tests {
             final_values: vec![0.0, 0.75, 0.0],
             ..b
         };
-        let (adv, _) = gae(&cut, g, l);
+        let (terminal, _) = gae(&cut, g, l, false);
+        assert!(
+            (terminal[1] - (0.0 - 0.25)).abs() < 1e-6,
+            "without bootstrap a cut is terminal"
+        );
+        let (adv, _) = gae(&cut, g, l, true);
         let d1 = 0.0 + g * 0.75 - 0.25;
         assert!((adv[1] - d1).abs() < 1e-6);
         assert!((adv[0] - (d0 + g * l * d1)).abs() < 1e-6);
