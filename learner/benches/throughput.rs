@@ -14,11 +14,8 @@ use std::time::Instant;
 use learner::{Ppo, PpoConfig};
 use policy::burn::prelude::*;
 use policy::layers::{floats, ints, to_vec};
-use policy::{ActorCritic, EncodedTensors, Method, NetConfig, Sizes, TaskContext, encode, weights};
-use proto::{
-    ActionSpace, BoolFormula, Context, ObsSpace, PredicateSpec, Proposition, ReachAvoid, Sequence,
-    TrajectoryBatch,
-};
+use policy::{ActorCritic, EncodedTensors, Method, NetConfig, TaskContext, encode, weights};
+use proto::{BoolFormula, Context, Proposition, ReachAvoid, Sequence, TrajectoryBatch};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -73,17 +70,9 @@ fn burn_matmul_gflops() -> f64 {
     2.0 * (4096.0 * 512.0 * 512.0) / median(times) / 1e9
 }
 
+/// The paper-size PlatoLTL network for XYZEnv, as training builds it.
 fn xyz_config() -> NetConfig {
-    NetConfig {
-        method: Method::Plato,
-        obs: ObsSpace::Vector { dim: 3 },
-        action: ActionSpace::Continuous { dim: 3 },
-        predicates: vec![PredicateSpec::new("pos", 3)],
-        vocab: Vec::new(),
-        max_props: 10,
-        max_true: 1,
-        sizes: Sizes::default(),
-    }
+    learner::setup::net_config(actor::EnvKind::Xyz, Method::Plato, true)
 }
 
 /// Multiply-accumulates per sample of the dense layers (observation MLP, actor, critic, heads).

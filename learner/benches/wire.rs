@@ -16,12 +16,9 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use policy::burn::prelude::*;
-use policy::{Method, NetConfig, Sizes, weights};
+use policy::{Method, NetConfig, weights};
 use proto::wire::{self, Message, Weights};
-use proto::{
-    ActionSpace, BoolFormula, Context, ObsSpace, PredicateSpec, Proposition, ReachAvoid, Sequence,
-    TrajectoryBatch,
-};
+use proto::{BoolFormula, Context, Proposition, ReachAvoid, Sequence, TrajectoryBatch};
 use transport::zenoh::Wait;
 use transport::{ConnectArgs, Keys, Reliable};
 
@@ -38,17 +35,9 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
     v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
+/// The paper-size PlatoLTL network for XYZEnv, as training builds it.
 fn xyz_config() -> NetConfig {
-    NetConfig {
-        method: Method::Plato,
-        obs: ObsSpace::Vector { dim: 3 },
-        action: ActionSpace::Continuous { dim: 3 },
-        predicates: vec![PredicateSpec::new("pos", 3)],
-        vocab: Vec::new(),
-        max_props: 10,
-        max_true: 1,
-        sizes: Sizes::default(),
-    }
+    learner::setup::net_config(actor::EnvKind::Xyz, Method::Plato, true)
 }
 
 fn sequence(i: usize) -> Sequence {

@@ -203,20 +203,12 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let opts = run.options()?;
             let session = transport::open(&connect).map_err(|e| e.to_string())?;
-            let learner = learner::service::LearnerOptions {
-                env: opts.env,
-                method: opts.method,
-                seed: opts.seed,
-                out: opts.out.clone(),
-                config: opts.config.clone(),
-                resume: opts.resume,
-                props: opts.props,
-                progress: opts.progress,
-                eval_every: opts.eval_every,
+            let learner = learner::service::LearnerOptions::new(
+                &opts,
                 max_lag,
-                batch_timeout: std::time::Duration::from_secs(batch_timeout),
+                std::time::Duration::from_secs(batch_timeout),
                 min_actors,
-            };
+            );
             let stop = learner::signals::stop_flag();
             let summary =
                 learner::service::run_learner(&session, &connect.keys(), &learner, &stop)?;

@@ -61,6 +61,31 @@ pub struct LearnerOptions {
     pub min_actors: usize,
 }
 
+impl LearnerOptions {
+    /// A run's options plus how to coordinate its actors.
+    pub fn new(
+        run: &crate::train::TrainOptions,
+        max_lag: u64,
+        batch_timeout: Duration,
+        min_actors: usize,
+    ) -> Self {
+        LearnerOptions {
+            env: run.env,
+            method: run.method,
+            seed: run.seed,
+            out: run.out.clone(),
+            config: run.config.clone(),
+            resume: run.resume,
+            props: run.props,
+            progress: run.progress,
+            eval_every: run.eval_every,
+            max_lag,
+            batch_timeout,
+            min_actors,
+        }
+    }
+}
+
 /// The outcome of a run.
 #[derive(Clone, Debug)]
 pub struct TrainSummary {

@@ -97,20 +97,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, String> {
                 .map_err(|e| e.to_string())?,
         );
     }
-    let learner = LearnerOptions {
-        env: opts.env,
-        method: opts.method,
-        seed: opts.seed,
-        out: opts.out.clone(),
-        config: opts.config.clone(),
-        resume: opts.resume,
-        props: opts.props,
-        progress: opts.progress,
-        eval_every: opts.eval_every,
-        max_lag: 0,
-        batch_timeout: Duration::from_secs(600),
-        min_actors: actors,
-    };
+    let learner = LearnerOptions::new(opts, 0, Duration::from_secs(600), actors);
     let learner_stop = crate::signals::stop_flag();
     let result = run_learner(&session, &keys, &learner, &learner_stop);
     stop.store(true, Ordering::Relaxed);
