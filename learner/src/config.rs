@@ -60,7 +60,9 @@ impl PpoConfig {
         }
     }
 
-    /// Table 4, FalloutWorld.
+    /// Table 4, FalloutWorld, with advantages normalised per minibatch. Table 4 does not say
+    /// either way; without it FalloutWorld's sparse advantages (≈ 0.01) are outweighed by the
+    /// entropy bonus of 0.03 and the policy stays uniform (README, "FalloutWorld").
     pub fn paper_discrete() -> Self {
         PpoConfig {
             num_envs: 128,
@@ -71,6 +73,7 @@ impl PpoConfig {
             ent_coef: 0.03,
             total_steps: 50_000_000,
             max_episode_length: 300,
+            norm_adv: true,
             ..Self::paper_continuous()
         }
     }

@@ -66,7 +66,10 @@ pub fn net_config(env: EnvKind, method: Method, paper_networks: bool) -> NetConf
         predicates: env
             .predicates()
             .iter()
-            .map(|&(name, arity)| PredicateSpec::new(name, arity))
+            .map(|&(name, arity)| match env.parameter_domain(name) {
+                Some((lo, hi)) => PredicateSpec::on(name, arity, lo, hi),
+                None => PredicateSpec::new(name, arity),
+            })
             .collect(),
         vocab: if method.uses_position_tokens() || method == Method::Plato {
             Vec::new()

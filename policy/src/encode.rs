@@ -150,13 +150,12 @@ impl<'c> Builder<'c> {
                     let pred = self.config.predicates.iter().position(|s| s.name == p.name);
                     // An unknown predicate has no embedding: it stays a zero feature.
                     if let Some(g) = pred {
-                        let arity = self.config.predicates[g].arity;
+                        let spec = &self.config.predicates[g];
                         let group = &mut self.out.groups[g];
                         group.nodes.push(id);
-                        for i in 0..arity {
-                            group
-                                .params
-                                .push(p.params.get(i).copied().unwrap_or(0.0) as f32);
+                        for i in 0..spec.arity {
+                            let v = p.params.get(i).copied().unwrap_or(0.0);
+                            group.params.push(spec.normalise(i, v) as f32);
                         }
                     }
                 } else {
@@ -321,8 +320,9 @@ pub fn encode(config: &NetConfig, contexts: &[TaskContext<'_>]) -> Encoded {
             let w = config.param_width();
             let mut slots = vec![0f32; config.task_params_len()];
             for (i, p) in ctx.props.iter().take(config.max_props).enumerate() {
-                for (j, v) in p.params.iter().take(w).enumerate() {
-                    slots[i * w + j] = *v as f32;
+                let spec = config.predicates.iter().find(|s| s.name == p.name);
+                for (j, &v) in p.params.iter().take(w).enumerate() {
+                    slots[i * w + j] = spec.map_or(v, |s| s.normalise(j, v)) as f32;
                 }
             }
             b.out.task_params.extend(slots);

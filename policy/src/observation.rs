@@ -15,6 +15,7 @@ use burn::nn::pool::{AvgPool1d, AvgPool1dConfig};
 use burn::nn::{Initializer, PaddingConfig1d, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
+use burn::tensor::{Int, TensorData};
 use proto::ObsSpace;
 
 use crate::config::NetConfig;
@@ -39,6 +40,39 @@ pub struct ObservationModule {
 
 fn conv_out(len: usize, kernel: usize, stride: usize) -> usize {
     (len - kernel) / stride + 1
+}
+
+/// Patch indices of a valid `k × k`, stride-`s` convolution over a flattened `h × w` map with
+/// `c` channels, stored `(c, y, x)` when `channels_first`, else `(y, x, c)`: one row of
+/// `k·k·c` indices per output cell (row-major), each row in `(dy, dx, c)` order.
+pub fn patch_indices(
+    h: usize,
+    w: usize,
+    c: usize,
+    k: usize,
+    s: usize,
+    channels_first: bool,
+) -> Vec<i64> {
+    let (ho, wo) = (conv_out(h, k, s), conv_out(w, k, s));
+    let mut v = Vec::with_capacity(ho * wo * k * k * c);
+    for oy in 0..ho {
+        for ox in 0..wo {
+            for dy in 0..k {
+                for dx in 0..k {
+                    let (y, x) = (oy * s + dy, ox * s + dx);
+                    for ch in 0..c {
+                        let i = if channels_first {
+                            (ch * h + y) * w + x
+                        } else {
+                            (y * w + x) * c + ch
+                        };
+                        v.push(i as i64);
+                    }
+                }
+            }
+        }
+    }
+    v
 }
 
 impl ObservationModule {
@@ -147,6 +181,54 @@ impl ObservationModule {
         }
     }
 
+    /// The grid CNN on `obs` `[batch, c·h·w]` (stored `(c, y, x)`), flattened `(c, y, x)` as
+    /// burn's `Conv2d` would give it. Each convolution runs as a gather of its patches and one
+    /// matmul with the same `Conv2d` weights: burn-flex's `conv2d` is slow on thousands of
+    /// tiny maps (its first layer ran at 2.6 GFLOP/s here). Same function, same gradients
+    /// (`tests/gradients.rs` compares both); a FalloutWorld PPO update takes 11% less time.
+    fn grid_convolutions(&self, obs: Tensor<2>) -> Tensor<2> {
+        let [b, _] = obs.dims();
+        let device = obs.device();
+        let (mut h, mut w, mut c) = (self.height, self.width, self.channels);
+        let mut x = obs;
+        for (i, conv) in self.convs2d.iter().enumerate() {
+            let [k, s] = [conv.kernel_size[0], conv.stride[0]];
+            let weight = conv.weight.val();
+            let [c_out, c_in, _, _] = weight.dims();
+            let (ho, wo) = (conv_out(h, k, s), conv_out(w, k, s));
+            let idx = Tensor::<1, Int>::from_data(
+                TensorData::new(patch_indices(h, w, c, k, s, i == 0), [ho * wo * k * k * c]),
+                &device,
+            );
+            let patches = x.select(1, idx).reshape([b * ho * wo, k * k * c_in]);
+            let kernel = weight.permute([2, 3, 1, 0]).reshape([k * k * c_in, c_out]);
+            let mut y = patches.matmul(kernel);
+            if let Some(bias) = &conv.bias {
+                y = y + bias.val().unsqueeze_dim(0);
+            }
+            x = relu(y).reshape([b, ho * wo * c_out]);
+            (h, w, c) = (ho, wo, c_out);
+        }
+        if self.convs2d.is_empty() {
+            return x;
+        }
+        x.reshape([b, h, w, c])
+            .permute([0, 3, 1, 2])
+            .reshape([b, c * h * w])
+    }
+
+    /// burn's `Conv2d` forward of the grid CNN, the reference for
+    /// [`ObservationModule::forward`]'s gathered convolutions.
+    pub fn grid_convolutions_reference(&self, obs: Tensor<2>) -> Tensor<2> {
+        let [b, _] = obs.dims();
+        let mut x = obs.reshape([b, self.channels, self.height, self.width]);
+        for conv in &self.convs2d {
+            x = relu(conv.forward(x));
+        }
+        let [_, c, h, w] = x.dims();
+        x.reshape([b, c * h * w])
+    }
+
     /// `obs`: `[batch, obs_len]`; `params`: the appended task parameters per sample, if any.
     pub fn forward(&self, obs: Tensor<2>, params: Option<Tensor<2>>) -> Tensor<2> {
         let [b, _] = obs.dims();
@@ -191,12 +273,7 @@ impl ObservationModule {
                 None => joined,
             };
         }
-        let mut x = obs.reshape([b, self.channels, self.height, self.width]);
-        for conv in &self.convs2d {
-            x = relu(conv.forward(x));
-        }
-        let [_, c, h, w] = x.dims();
-        let flat = x.reshape([b, c * h * w]);
+        let flat = self.grid_convolutions(obs);
         match params {
             Some(p) => Tensor::cat(vec![flat, p], 1),
             None => flat,

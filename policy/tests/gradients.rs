@@ -421,3 +421,79 @@ fn distribution_log_prob_and_entropy() {
         );
     }
 }
+
+/// Makes every parameter require gradients again (after [`Shift`] detached some).
+struct Track;
+
+impl ModuleMapper for Track {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        param.map(|t| t.detach().require_grad())
+    }
+}
+
+/// The grid CNN's gathered convolutions (patch gather + matmul) against burn's `Conv2d` on
+/// FalloutWorld's 2 × 21 × 21 maps with the paper's channels: the same features and the same
+/// gradients for every convolution weight and bias.
+#[test]
+fn gathered_grid_convolutions_equal_burn_conv2d() {
+    let dev = device();
+    let mut cfg = config(
+        Method::Plato,
+        ObsSpace::Grid {
+            channels: 2,
+            height: 21,
+            width: 21,
+        },
+        ActionSpace::Discrete { n: 5 },
+    );
+    cfg.sizes.grid_channels = vec![16, 32, 32, 64];
+    let module = policy::observation::ObservationModule::new(&cfg, &dev);
+    // The convolutions start with zero biases; give them some so they are compared too.
+    let dirs: HashMap<ParamId, Vec<f64>> = module
+        .convs2d
+        .iter()
+        .filter_map(|c| c.bias.as_ref())
+        .map(|b| {
+            let n = b.val().dims()[0];
+            (
+                b.id,
+                (0..n)
+                    .map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.02)
+                    .collect(),
+            )
+        })
+        .collect();
+    let module = module
+        .map(&mut Shift {
+            dirs: &dirs,
+            h: 1.0,
+        })
+        .map(&mut Track);
+    let b = 5;
+    let obs = Tensor::<2>::random([b, 2 * 21 * 21], Distribution::Uniform(0.0, 1.0), &dev);
+    let fast = module.forward(obs.clone(), None);
+    let reference = module.grid_convolutions_reference(obs);
+    assert_eq!(fast.dims(), reference.dims());
+    assert_eq!(fast.dims(), [b, 64 * 3 * 3]);
+    let w = Tensor::<2>::random(fast.dims(), Distribution::Normal(0.0, 1.0), &dev);
+    let max_diff = scalar((fast.clone() - reference.clone()).abs().max());
+    assert!(max_diff < 1e-10, "features differ by {max_diff}");
+    let g_fast = (fast * w.clone()).sum().backward();
+    let g_ref = (reference * w).sum().backward();
+    for conv in &module.convs2d {
+        let (a, r) = (
+            conv.weight.grad(&g_fast).expect("weight gradient"),
+            conv.weight.grad(&g_ref).expect("weight gradient"),
+        );
+        let scale = scalar(r.clone().abs().max().reshape([1])).max(1e-12);
+        let diff = scalar((a - r).abs().max().reshape([1]));
+        assert!(diff / scale < 1e-9, "weight gradients differ by {diff}");
+        let bias = conv.bias.as_ref().expect("bias");
+        let (a, r) = (
+            bias.grad(&g_fast).expect("bias gradient"),
+            bias.grad(&g_ref).expect("bias gradient"),
+        );
+        let diff = scalar((a - r).abs().max());
+        assert!(diff < 1e-9, "bias gradients differ by {diff}");
+    }
+}

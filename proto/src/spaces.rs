@@ -68,18 +68,43 @@ impl ActionSpace {
     }
 }
 
-/// A predicate: its name and number of parameters, e.g. `pos/3`, `rad/1`.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+/// A predicate: its name, number of parameters and their domains, e.g. `pos/3` on [−1, 1]³,
+/// `loc/2` on [0, 20]².
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PredicateSpec {
     pub name: String,
     pub arity: usize,
+    /// Each parameter's domain `[lo, hi]`. Networks see parameters mapped linearly from it onto
+    /// [−1, 1], as they see observations, so a grid coordinate up to 20 does not saturate the
+    /// sequence module. Empty: parameters as given (networks saved before domains existed).
+    #[serde(default)]
+    pub ranges: Vec<[f64; 2]>,
 }
 
 impl PredicateSpec {
+    /// A predicate whose parameters the networks see as given.
     pub fn new(name: impl Into<String>, arity: usize) -> Self {
         PredicateSpec {
             name: name.into(),
             arity,
+            ranges: Vec::new(),
+        }
+    }
+
+    /// A predicate whose every parameter lies in `[lo, hi]`.
+    pub fn on(name: impl Into<String>, arity: usize, lo: f64, hi: f64) -> Self {
+        PredicateSpec {
+            ranges: vec![[lo, hi]; arity],
+            ..PredicateSpec::new(name, arity)
+        }
+    }
+
+    /// Parameter `i`'s value as networks see it: mapped from its domain onto [−1, 1] (values
+    /// outside the domain map outside, linearly; unseen parameters may lie there).
+    pub fn normalise(&self, i: usize, v: f64) -> f64 {
+        match self.ranges.get(i) {
+            Some(&[lo, hi]) if hi > lo => 2.0 * (v - lo) / (hi - lo) - 1.0,
+            _ => v,
         }
     }
 }

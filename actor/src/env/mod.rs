@@ -81,6 +81,17 @@ impl EnvKind {
         }
     }
 
+    /// The domain `[lo, hi]` of every parameter of predicate `name`: RGB colours in [0, 1],
+    /// positions in [−1, 1], grid coordinates in [0, 20], radiation thresholds in [0, 1].
+    pub fn parameter_domain(self, name: &str) -> Option<(f64, f64)> {
+        match (self, name) {
+            (EnvKind::RgbZone, "at") | (EnvKind::Fallout, "rad") => Some((0.0, 1.0)),
+            (EnvKind::Xyz, "pos") | (EnvKind::Xyxy, "xy") => Some((-1.0, 1.0)),
+            (EnvKind::Fallout, "loc") => Some((0.0, (fallout::SIDE - 1) as f64)),
+            _ => None,
+        }
+    }
+
     /// Episode length cap: 1000 steps for the continuous environments, 300 for FalloutWorld
     /// (the paper's Table 4, "Maximum episode length").
     pub fn max_steps(self) -> usize {
