@@ -103,8 +103,8 @@ pub struct Ldba {
     pub states: Vec<State>,
     /// The rejecting sink, numbered last, if any assignment leads there.
     pub sink: Option<usize>,
-    /// A finite specification: one accepting SCC, a single bottom state. Episodes end at the
-    /// first accepting transition.
+    /// A finite specification: one accepting SCC, a single bottom state all of whose edges
+    /// accept. Episodes end at the first accepting transition.
     pub finite: bool,
     /// The constraints the automaton was built under.
     pub constraints: Vec<Constraint>,
@@ -456,11 +456,30 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
             accepting_comps.push(ci);
         }
     }
+    // An edge between SCCs is taken at most once, so its mark never decides Büchi acceptance;
+    // but episodes of a finite specification end at the first accepting edge, and evaluation
+    // counts accepting edges as visits. Keep marks only on edges into accepting SCCs (`X !a`
+    // marked its first edge, which would have ended the episode before `!a` was read).
+    let accepting_scc: Vec<bool> = states.iter().map(|s| s.accepting_scc).collect();
+    let scc_of: Vec<usize> = states.iter().map(|s| s.scc).collect();
+    for s in &mut states {
+        for e in &mut s.edges {
+            if scc_of[e.to] != s.scc && !accepting_scc[e.to] {
+                e.accepting = false;
+            }
+        }
+    }
+    // DeepLTL's test (one accepting SCC, a single bottom state) plus: every edge of that state
+    // accepts. Without it `G F a`, one state with an accepting and a rejecting self-loop,
+    // would count as finite and its episodes would end at the first visit.
     let finite = accepting_comps.len() == 1 && {
         let comp = &comps[accepting_comps[0]];
         comp.len() == 1
             && states[comp[0]].epsilon.is_empty()
-            && states[comp[0]].edges.iter().all(|e| e.to == comp[0])
+            && states[comp[0]]
+                .edges
+                .iter()
+                .all(|e| e.to == comp[0] && e.accepting)
     };
 
     Ldba {

@@ -37,6 +37,52 @@ fn check_deterministic(ldba: &mut automaton_service::Ldba) -> Result<(), TestCas
     Ok(())
 }
 
+/// Episodes of a finite specification end at the first accepting transition, so every word
+/// that starts with the letters read up to it must satisfy the formula: each word's prefix up
+/// to its first accepting transition, continued by another word.
+fn check_finite(
+    ldba: &automaton_service::Ldba,
+    f: &proto::Ltl,
+    props: &[proto::Proposition],
+    words: &[automaton_service::semantics::Lasso],
+) -> Result<(), TestCaseError> {
+    for (w, rest) in words.iter().zip(words.iter().rev()) {
+        let (mut q, mut i) = (ldba.initial, 0);
+        let mut read = Vec::new();
+        for _ in 0..2 * w.letters.len() {
+            let letter = w.letters[i];
+            read.push(letter);
+            let truths = props
+                .iter()
+                .enumerate()
+                .filter(|(b, _)| letter >> b & 1 == 1)
+                .map(|(_, p)| p);
+            let Ok(step) = ldba.step_props(q, truths) else {
+                return Err(TestCaseError::fail("a letter outside the alphabet"));
+            };
+            if step.accepting {
+                let mut letters = read.clone();
+                letters.extend(&rest.letters);
+                let word = automaton_service::semantics::Lasso {
+                    loop_start: read.len() + rest.loop_start,
+                    letters,
+                };
+                prop_assert!(
+                    holds(f, props, &word),
+                    "finite {}: accepted after {:?} but {:?} violates it",
+                    f,
+                    read,
+                    word
+                );
+                break;
+            }
+            q = step.next;
+            i = w.succ(i);
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: FORMULAS, ..ProptestConfig::default() })]
 
@@ -53,6 +99,41 @@ proptest! {
             let want = holds(&f, &props, w);
             let got = accepts(&ldba, &props, w);
             prop_assert_eq!(want, got, "formula {} on {:?}: semantics {} but automaton {}", text, w, want, got);
+        }
+        if ldba.finite {
+            check_finite(&ldba, &f, &props, &words)?;
+        }
+    }
+}
+
+/// The cases the finite check found: `X !a` marked its first edge accepting (an episode would
+/// have ended before `!a` was read), and `G F a`, one state with an accepting and a rejecting
+/// self-loop, counted as finite.
+#[test]
+fn finite_specifications_end_only_once_met() {
+    let props = common::props(4);
+    let lasso = |letters: Vec<u64>, loop_start| automaton_service::semantics::Lasso {
+        letters,
+        loop_start,
+    };
+    // Bit 0 is `a`, bit 1 is `b`.
+    let words = [
+        lasso(vec![0, 1], 1),
+        lasso(vec![1, 0], 1),
+        lasso(vec![0, 0, 2], 2),
+        lasso(vec![1, 2, 0], 2),
+    ];
+    for (text, finite) in [
+        ("X !a", true),
+        ("G F a", false),
+        ("F (a & X b)", true),
+        ("X X a", true),
+    ] {
+        let f = proto::parse_ltl(text).expect("formula");
+        let ldba = translate_ltl(&f, text, &Options::default()).expect("translation");
+        assert_eq!(ldba.finite, finite, "{text}");
+        if finite {
+            check_finite(&ldba, &f, &props, &words).expect(text);
         }
     }
 }

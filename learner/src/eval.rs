@@ -4,9 +4,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use actor::evaluate::{EvalOptions, SpecResult, evaluate};
-use actor::tasks::SpecKind;
 use actor::tasks::templates::templates_for;
-use actor::{EnvKind, PropSetKind};
+use actor::tasks::{SpecKind, Template};
+use actor::{AnyEnv, EnvConfig, EnvKind, EnvRng, PropSetKind};
 use policy::NetConfig;
 use policy::inference::InferencePolicy;
 
@@ -35,7 +35,42 @@ pub struct EvalRequest<'a> {
 
 /// Evaluates every template of the requested kind for the environment.
 pub fn evaluate_kind(req: &EvalRequest<'_>, policy: &mut InferencePolicy) -> Vec<SpecResult> {
-    let (env, kind, render) = (req.env, req.kind, req.render);
+    let templates: Vec<Template> = templates_for(req.env)
+        .filter(|t| t.kind == req.kind)
+        .cloned()
+        .collect();
+    evaluate_templates(req, &templates, policy)
+}
+
+/// A user's template for `env`, placeholders as in `formulas.toml` (`loc0`, `rad1`, `pos2`, …):
+/// finite or infinite as its automaton says. It is bound once here, so a formula that does not
+/// parse, names what the environment lacks, or does not translate is an error up front.
+pub fn custom_template(env: EnvKind, formula: &str) -> Result<Template, String> {
+    let mut t = Template {
+        name: formula.to_string(),
+        env,
+        kind: SpecKind::Finite,
+        formula: formula.to_string(),
+    };
+    let mut probe = AnyEnv::new(&EnvConfig::new(env));
+    let mut rng = <EnvRng as rand::SeedableRng>::seed_from_u64(0);
+    let ldba = t
+        .instantiate(&mut probe, &mut rng)
+        .and_then(|i| Ok(i.translate()?))
+        .map_err(|e| format!("formula '{formula}': {e}"))?;
+    if !ldba.finite {
+        t.kind = SpecKind::Infinite;
+    }
+    Ok(t)
+}
+
+/// Evaluates `templates` (their kinds decide what counts as success).
+pub fn evaluate_templates(
+    req: &EvalRequest<'_>,
+    templates: &[Template],
+    policy: &mut InferencePolicy,
+) -> Vec<SpecResult> {
+    let (env, render) = (req.env, req.render);
     let opts = EvalOptions {
         env: env_config(env, req.props, req.seed),
         episodes: req.episodes,
@@ -45,7 +80,7 @@ pub fn evaluate_kind(req: &EvalRequest<'_>, policy: &mut InferencePolicy) -> Vec
         trace_first: render.is_some(),
     };
     let mut out = Vec::new();
-    for t in templates_for(env).filter(|t| t.kind == kind) {
+    for t in templates {
         let r = evaluate(t, policy, &mut actor::evaluate::LocalSequences, &opts);
         if let (Some(dir), Some(trace)) = (render, &r.trace) {
             let path = dir.join(format!("{}.png", t.name));

@@ -13,7 +13,9 @@ use actor::{EnvKind, PropSetKind};
 use clap::{Parser, Subcommand, ValueEnum};
 use learner::TrainConfig;
 use learner::checkpoint;
-use learner::eval::{EvalRequest, evaluate_kind, load_policy, table};
+use learner::eval::{
+    EvalRequest, custom_template, evaluate_kind, evaluate_templates, load_policy, table,
+};
 use learner::train::{TrainOptions, train};
 use policy::{Method, NetConfig};
 
@@ -165,6 +167,10 @@ enum Command {
         run: PathBuf,
         #[arg(long, value_enum, default_value_t = Specs::ReachAvoid)]
         specs: Specs,
+        /// Evaluate this template instead of a table (repeatable); placeholders as in
+        /// formulas.toml, e.g. 'F loc0' or '!rad0 U loc0'.
+        #[arg(long = "formula", value_name = "TEMPLATE", conflicts_with = "specs")]
+        formulas: Vec<String>,
         /// Episodes per specification.
         #[arg(long, default_value_t = 512)]
         episodes: usize,
@@ -223,6 +229,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Eval {
             run,
             specs,
+            formulas,
             episodes,
             unseen,
             render,
@@ -263,15 +270,24 @@ fn run(cli: Cli) -> Result<(), String> {
                 deterministic,
                 render: render_dir.as_deref(),
             };
-            let results = evaluate_kind(&req, &mut policy);
+            let (results, name) = if formulas.is_empty() {
+                (evaluate_kind(&req, &mut policy), kind_name(kind))
+            } else {
+                let templates = formulas
+                    .iter()
+                    .map(|f| custom_template(env, f))
+                    .collect::<Result<Vec<_>, _>>()?;
+                (evaluate_templates(&req, &templates, &mut policy), "custom")
+            };
             println!("{} on {env} ({:?} propositions):\n", net.method, props);
-            print!("{}", table(&results, kind));
+            for k in [SpecKind::ReachAvoid, SpecKind::Finite, SpecKind::Infinite] {
+                let of_kind: Vec<_> = results.iter().filter(|r| r.kind == k).cloned().collect();
+                if !of_kind.is_empty() {
+                    print!("{}", table(&of_kind, k));
+                }
+            }
             let json = serde_json::to_string_pretty(&results).map_err(|e| e.to_string())?;
-            let name = format!(
-                "eval-{}{}.json",
-                kind_name(kind),
-                if unseen { "-unseen" } else { "" }
-            );
+            let name = format!("eval-{name}{}.json", if unseen { "-unseen" } else { "" });
             std::fs::write(run.join(&name), json).map_err(|e| e.to_string())?;
             Ok(())
         }

@@ -96,4 +96,41 @@ mod tests {
         assert_eq!(c.num_tokens(), 229);
         assert_eq!(c.param_width(), 2);
     }
+
+    #[test]
+    fn parameters_are_seen_on_minus_one_to_one() {
+        for env in EnvKind::ALL {
+            let c = net_config(env, Method::Plato, false);
+            for p in &c.predicates {
+                assert_eq!(p.ranges.len(), p.arity, "{env}: {} has a domain", p.name);
+            }
+            // The discrete training sets fill their domains: every parameter lands in
+            // [−1, 1] and both ends are reached.
+            let vocab = training_vocabulary(env);
+            for spec in &c.predicates {
+                let seen: Vec<f64> = vocab
+                    .iter()
+                    .filter(|p| p.name == spec.name)
+                    .flat_map(|p| {
+                        p.params
+                            .iter()
+                            .enumerate()
+                            .map(|(i, &v)| spec.normalise(i, v))
+                    })
+                    .collect();
+                if seen.is_empty() {
+                    continue;
+                }
+                assert!(seen.iter().all(|v| (-1.0..=1.0).contains(v)), "{env}");
+                if spec.name != "rad" {
+                    // Thresholds are 0.2–0.8 of [0, 1]; colours and cells span theirs.
+                    assert!(seen.contains(&-1.0) && seen.contains(&1.0));
+                }
+            }
+        }
+        let fallout = net_config(EnvKind::Fallout, Method::Plato, true);
+        let loc = &fallout.predicates[0];
+        assert_eq!((loc.normalise(0, 0.0), loc.normalise(1, 20.0)), (-1.0, 1.0));
+        assert_eq!(fallout.predicates[1].normalise(0, 0.5), 0.0);
+    }
 }
