@@ -1,7 +1,7 @@
 //! How goal-directed is a FalloutWorld policy? For random (agent cell, goal cell) pairs on an
 //! empty radiation map and the task `F loc(goal)`, it prints, by Manhattan distance, how often
-//! the most likely action shortens the path and the probability mass on such actions. A
-//! uniform policy puts 0.2 on each move (0.2–0.4 on shortening ones).
+//! the most likely action shortens the path and the probability mass on such actions, next to
+//! the mass a uniform policy puts there (0.2 per shortening move).
 //!
 //! `cargo run --release -p learner --example fallout_probe -- RUN/checkpoint/weights.safetensors [--unseen]`
 
@@ -68,7 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ));
 
     let names = ["1", "2", "3–4", "5–8", "9–14", "15+"];
-    let mut rows = [(0f64, 0f64, 0usize); 6];
+    let mut rows = [(0f64, 0f64, 0f64, 0usize); 6];
     for i in 0..n {
         let p = &probs[i * 6..i * 6 + 5];
         let best = (0..5).max_by(|&x, &y| p[x].total_cmp(&p[y])).unwrap_or(4);
@@ -83,13 +83,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         rows[row].0 += f64::from(u8::from(shortens[i][best]));
         rows[row].1 += f64::from(mass);
-        rows[row].2 += 1;
+        rows[row].2 += shortens[i].iter().filter(|&&s| s).count() as f64 / 5.0;
+        rows[row].3 += 1;
     }
-    println!("| distance | greedy move shortens | mass on shortening moves | states |");
-    println!("|---|---|---|---|");
-    for (name, (g, m, c)) in names.iter().zip(rows) {
+    println!("| distance | greedy move shortens | mass on shortening moves | uniform policy's | states |");
+    println!("|---|---|---|---|---|");
+    for (name, (g, m, u, c)) in names.iter().zip(rows) {
         let c1 = c.max(1) as f64;
-        println!("| {name} | {:.3} | {:.3} | {c} |", g / c1, m / c1);
+        println!("| {name} | {:.3} | {:.3} | {:.3} | {c} |", g / c1, m / c1, u / c1);
     }
     Ok(())
 }

@@ -134,7 +134,7 @@ fn report(opts: &TrainOptions, summary: &learner::train::TrainSummary) {
             .rev()
             .find_map(|r| r.eval_success)
             .map_or(String::new(), |e| format!(", reach-avoid templates {e:.3}")),
-        opts.out.join("final.safetensors").display()
+        summary.weights.display()
     );
 }
 

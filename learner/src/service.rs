@@ -96,6 +96,9 @@ pub struct TrainSummary {
     /// Batches dropped for being of the wrong version / malformed or of another protocol.
     pub stale: u64,
     pub rejected: u64,
+    /// Where the last weights are: `final.safetensors` after the whole budget, the checkpoint's
+    /// when stopped early (resume with `--resume`).
+    pub weights: PathBuf,
 }
 
 struct Shared {
@@ -464,6 +467,11 @@ pub fn run_learner(
         history: log.history.clone(),
         stale,
         rejected: wrong + malformed,
+        weights: if interrupted {
+            opts.out.join("checkpoint").join("weights.safetensors")
+        } else {
+            opts.out.join("final.safetensors")
+        },
     })
 }
 
