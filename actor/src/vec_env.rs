@@ -8,7 +8,11 @@
 //!   task's current step or LDBA state changed, or a new episode began: re-embed the sequence);
 //! - one truth vector per slot, in the order of its task's propositions;
 //! - for slots that finished this step, the last observation of the episode
-//!   ([`VecEnv::final_obs`]) and an [`EpisodeEnd`] record.
+//!   ([`VecEnv::final_obs`]);
+//! - [`EpisodeEnd`] records, reported (to [`VecEnv::finished`] and [`TaskSource::end`]) in the
+//!   order the episodes *started*. Reported as they end, the first episodes after a (re)start
+//!   would arrive shortest first (successes before time-outs) and inflate the curriculum's
+//!   rolling success rate; in start order each report waits at most one episode length.
 //!
 //! Finished slots are reset at once (gym-style auto-reset): the returned observation is the
 //! new episode's first. Steps that finish no episode allocate nothing; a reset allocates the
@@ -17,6 +21,8 @@
 //! **ε-actions** (`epsilon[i] = true`) do not step the simulator: the observation and truth
 //! vector stay as they were, the task takes its ε-transition (a no-op where not allowed), and
 //! the step counts toward the time limit — DeepLTL's semantics.
+
+use std::collections::VecDeque;
 
 use proto::Proposition;
 use rand::SeedableRng;
@@ -108,6 +114,12 @@ pub struct VecEnv {
     steps: Vec<u32>,
     returns: Vec<f32>,
     finished: Vec<EpisodeEnd>,
+    /// Start number of each slot's current episode.
+    start_seq: Vec<u64>,
+    next_start: u64,
+    /// Ends not yet reported, by start number from `pending_base` on.
+    pending: VecDeque<Option<EpisodeEnd>>,
+    pending_base: u64,
     obs_len: usize,
     act_width: usize,
     max_steps: u32,
@@ -156,6 +168,10 @@ impl VecEnv {
             steps: vec![0; n],
             returns: vec![0.0; n],
             finished: Vec::with_capacity(n),
+            start_seq: (0..n as u64).collect(),
+            next_start: n as u64,
+            pending: std::iter::repeat_n(None, n).collect(),
+            pending_base: 0,
             obs_len,
             act_width,
             max_steps,
@@ -186,13 +202,34 @@ impl VecEnv {
 
     fn begin(&mut self, i: usize, source: &mut dyn TaskSource) {
         self.tasks[i] = source.begin(&mut self.envs[i], &mut self.rngs[i]);
+        self.start_seq[i] = self.next_start;
+        self.next_start += 1;
+        self.pending.push_back(None);
         self.bind(i);
     }
 
-    /// Starts a new episode in every slot.
+    /// Starts a new episode in every slot (episodes in progress are dropped unreported).
     pub fn reset(&mut self, source: &mut dyn TaskSource) {
+        self.pending.clear();
+        self.pending_base = self.next_start;
         for i in 0..self.envs.len() {
             self.begin(i, source);
+        }
+    }
+
+    /// Records the end of slot `i`'s episode and reports every end whose predecessors (by
+    /// start) have all been reported.
+    fn report(&mut self, end: EpisodeEnd, source: &mut dyn TaskSource) {
+        let at = (self.start_seq[end.env] - self.pending_base) as usize;
+        if let Some(slot) = self.pending.get_mut(at) {
+            *slot = Some(end);
+        }
+        while let Some(Some(_)) = self.pending.front() {
+            if let Some(Some(e)) = self.pending.pop_front() {
+                self.pending_base += 1;
+                self.finished.push(e);
+                source.end(&e);
+            }
         }
     }
 
@@ -251,8 +288,7 @@ impl VecEnv {
                     len: self.steps[i],
                     status: progress.status,
                 };
-                self.finished.push(end);
-                source.end(&end);
+                self.report(end, source);
                 self.begin(i, source);
             }
         }
@@ -314,7 +350,8 @@ impl VecEnv {
         &self.truth[i]
     }
 
-    /// Episodes that finished during the last step.
+    /// Episodes reported during the last step: those that finished, in start order, once
+    /// every episode started before them has finished.
     pub fn finished(&self) -> &[EpisodeEnd] {
         &self.finished
     }

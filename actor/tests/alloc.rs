@@ -59,7 +59,8 @@ fn check(kind: EnvKind, source: &mut dyn TaskSource) {
         let before = allocations();
         v.step(&actions, &eps, source).unwrap();
         let after = allocations();
-        if v.finished().is_empty() {
+        let ended = v.terminated().iter().chain(v.truncated()).any(|&e| e);
+        if !ended {
             assert_eq!(
                 after, before,
                 "{kind}: a step without episode end allocated"

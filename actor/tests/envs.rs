@@ -514,3 +514,64 @@ proptest! {
         }
     }
 }
+
+/// Episode ends are reported in start order: a long first episode holds back the quick ones
+/// that started after it, so the curriculum never sees the short successes of a fresh start
+/// before the time-outs that began with them.
+#[test]
+fn episodes_are_reported_in_start_order() {
+    /// The first task is never met (it runs to the cap); every later one is met at once.
+    struct FirstSlow {
+        begun: usize,
+        ended: Vec<(usize, Status)>,
+    }
+    impl TaskSource for FirstSlow {
+        fn begin(&mut self, env: &mut AnyEnv, rng: &mut EnvRng) -> Task {
+            env.reset(rng, &[]);
+            let reach = if self.begun == 0 {
+                proto::BoolFormula::False
+            } else {
+                proto::BoolFormula::True
+            };
+            self.begun += 1;
+            Task::sequence(
+                actor::SequenceSpec {
+                    sequence: proto::Sequence::new(vec![proto::ReachAvoid {
+                        reach,
+                        avoid: proto::BoolFormula::False,
+                    }]),
+                    repeat_last: 0,
+                },
+                None,
+            )
+        }
+        fn end(&mut self, e: &EpisodeEnd) {
+            self.ended.push((e.env, e.status));
+        }
+    }
+    let mut config = EnvConfig::new(EnvKind::Xyz);
+    config.max_steps = Some(5);
+    let mut src = FirstSlow {
+        begun: 0,
+        ended: Vec::new(),
+    };
+    let mut v = VecEnv::new(&config, 2, 1, &mut src);
+    let actions = vec![0.0; 2 * v.action_space().width()];
+    // Slot 1 meets a task every step, but slot 0's first episode started before all of them.
+    for _ in 0..4 {
+        v.step(&actions, &[], &mut src).unwrap();
+        assert!(v.finished().is_empty());
+    }
+    assert!(src.ended.is_empty());
+    v.step(&actions, &[], &mut src).unwrap();
+    // Slot 0's time-out first, then slot 1's five successes, each reported once.
+    let reported: Vec<(usize, Status)> = v.finished().iter().map(|e| (e.env, e.status)).collect();
+    let mut want = vec![(0, Status::Running)];
+    want.extend(std::iter::repeat_n((1, Status::Success), 5));
+    assert_eq!(reported, want);
+    assert_eq!(src.ended, want);
+    // From then on every episode is met at once and reported the step it ends.
+    v.step(&actions, &[], &mut src).unwrap();
+    assert_eq!(v.finished().len(), 2);
+    assert_eq!(src.ended.len(), 8);
+}

@@ -86,11 +86,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rows[row].2 += shortens[i].iter().filter(|&&s| s).count() as f64 / 5.0;
         rows[row].3 += 1;
     }
-    println!("| distance | greedy move shortens | mass on shortening moves | uniform policy's | states |");
+    println!(
+        "| distance | greedy move shortens | mass on shortening moves | uniform policy's | states |"
+    );
     println!("|---|---|---|---|---|");
     for (name, (g, m, u, c)) in names.iter().zip(rows) {
         let c1 = c.max(1) as f64;
-        println!("| {name} | {:.3} | {:.3} | {:.3} | {c} |", g / c1, m / c1, u / c1);
+        println!(
+            "| {name} | {:.3} | {:.3} | {:.3} | {c} |",
+            g / c1,
+            m / c1,
+            u / c1
+        );
     }
     Ok(())
 }

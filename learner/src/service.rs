@@ -13,9 +13,9 @@
 //!   ones dropped and counted; an update runs once a full batch's worth has arrived.
 //!
 //! Batches are ordered by actor id before the update, so a synchronous run is deterministic.
-//! Checkpoints are written every `checkpoint_every` updates and on SIGTERM/SIGINT; `--resume`
-//! continues from them, and the first weights after a resume tell actors to restart their
-//! episodes from the checkpoint's curriculum states.
+//! Checkpoints are written every `checkpoint_every` updates, on SIGTERM/SIGINT and at the end;
+//! `--resume` continues from them, and the first weights after a resume tell actors to restart
+//! their episodes from the checkpoint's curriculum states.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -432,13 +432,15 @@ pub fn run_learner(
     }
     bar.finish();
     let secs = elapsed + start.elapsed().as_secs_f64();
+    // A checkpoint either way, so a finished run can be trained further with `--resume` and a
+    // larger `--steps`.
     if interrupted {
         tracing::info!(update, "stopping: writing a checkpoint");
-        save(opts, &ppo, update, step, secs, &curricula)?;
     } else {
         std::fs::write(opts.out.join("final.safetensors"), ppo.weights())
             .map_err(|e| e.to_string())?;
     }
+    save(opts, &ppo, update, step, secs, &curricula)?;
     if let Err(e) = plot(
         &log.history,
         &format!("{} on {}", opts.method, opts.env),
