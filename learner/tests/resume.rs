@@ -1,6 +1,6 @@
-//! A resumed run continues exactly: training 4 updates with a checkpoint after update 2, then
-//! resuming a copy of that checkpoint, gives the same metrics for updates 3 and 4 and the same
-//! final weights as the uninterrupted run.
+//! A resumed run continues exactly: a run of 2 updates, extended with `--resume` to 4, gives
+//! the same metrics for updates 3 and 4 and the same final weights as a run of 4 updates in
+//! one go (checkpoints every 2 updates, so both pass a checkpoint boundary at update 2).
 
 use actor::{EnvKind, PropSetKind};
 use learner::TrainConfig;
@@ -29,27 +29,27 @@ fn resumed_run_matches_the_uninterrupted_one() {
     config.ppo.num_steps = 32;
     config.ppo.minibatch_size = 64;
     config.ppo.epochs = 2;
-    config.ppo.total_steps = 4 * 8 * 32;
-    let opts = |out: std::path::PathBuf, resume: bool| TrainOptions {
+    let opts = |out: std::path::PathBuf, resume: bool, updates: u64| TrainOptions {
         env: EnvKind::Xyz,
         method: Method::Plato,
         seed: 7,
         out,
-        config: config.clone(),
+        config: {
+            let mut c = config.clone();
+            c.ppo.total_steps = updates * 8 * 32;
+            c
+        },
         resume,
         props: PropSetKind::Continuous,
         progress: false,
         eval_every: 0,
         eval_episodes: 0,
     };
-    let full = train(&opts(a.clone(), false)).unwrap();
+    let full = train(&opts(a.clone(), false, 4)).unwrap();
     assert_eq!(full.updates, 4);
-    // The checkpoint left after update 2, as a crashed run would have left it.
-    std::fs::create_dir_all(b.join("checkpoint")).unwrap();
-    for f in ["weights.safetensors", "optimizer.bpk", "state.json"] {
-        std::fs::copy(a.join("checkpoint").join(f), b.join("checkpoint").join(f)).unwrap();
-    }
-    let resumed = train(&opts(b.clone(), true)).unwrap();
+    let short = train(&opts(b.clone(), false, 2)).unwrap();
+    assert_eq!(short.updates, 2);
+    let resumed = train(&opts(b.clone(), true, 4)).unwrap();
     assert_eq!(resumed.updates, 4);
     let rows = |r: &learner::train::TrainSummary| -> Vec<(u64, usize, String)> {
         r.history
