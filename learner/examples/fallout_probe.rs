@@ -5,15 +5,13 @@
 //!
 //! `cargo run --release -p learner --example fallout_probe -- RUN/checkpoint/weights.safetensors [--unseen]`
 
-use actor::env::fallout::{CELLS, SIDE};
 use actor::propsets::checkerboard;
+use learner::probe::GoalBatch;
 use policy::burn::prelude::*;
 use policy::burn::tensor::activation::softmax;
-use policy::distribution::mask_logits;
-use policy::layers::{floats, ints, to_vec};
-use policy::{EncodedTensors, TaskContext, encode, weights};
-use proto::{BoolFormula, Proposition, ReachAvoid, Sequence};
-use rand::{Rng, SeedableRng};
+use policy::layers::to_vec;
+use policy::weights;
+use rand::SeedableRng;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -29,51 +27,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     weights::load(&mut model, &bytes)?;
 
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let n = 4000;
-    let mut obs = vec![0f32; n * 2 * CELLS];
-    let (mut sequences, mut props, mut shortens, mut dist) = (vec![], vec![], vec![], vec![]);
-    for i in 0..n {
-        let [gx, gy] = goals[rng.random_range(0..goals.len())].map(usize::from);
-        let (ax, ay) = loop {
-            let (x, y) = (rng.random_range(0..SIDE), rng.random_range(0..SIDE));
-            if (x, y) != (gx, gy) {
-                break (x, y);
-            }
-        };
-        obs[i * 2 * CELLS + ay * SIDE + ax] = 1.0;
-        shortens.push([gy > ay, gy < ay, gx < ax, gx > ax, false]);
-        dist.push(ax.abs_diff(gx) + ay.abs_diff(gy));
-        let p = Proposition::instance("loc", vec![gx as f64, gy as f64]);
-        sequences.push(Sequence::new(vec![ReachAvoid {
-            reach: BoolFormula::Prop(p.clone()),
-            avoid: BoolFormula::False,
-        }]));
-        props.push(vec![p]);
-    }
-    let contexts: Vec<TaskContext<'_>> = (0..n)
-        .map(|i| TaskContext {
-            sequence: &sequences[i],
-            props: &props[i],
-        })
-        .collect();
-    let enc = EncodedTensors::new(&net, &encode(&net, &contexts), &dev);
-    let out = model.forward(
-        floats(obs, [n, 2 * CELLS], &dev),
-        &enc,
-        ints((0..n as i64).collect(), &dev),
-    );
-    let probs = to_vec(softmax(
-        mask_logits(out.head, Tensor::zeros([n, 1], &dev)),
-        1,
-    ));
+    let batch = GoalBatch::sample(4000, &goals, &mut rng);
+    let probs = to_vec(softmax(batch.logits(&model, &net, &dev), 1));
+    let greedy = batch.greedy_shortens(&probs);
 
     let names = ["1", "2", "3–4", "5–8", "9–14", "15+"];
     let mut rows = [(0f64, 0f64, 0f64, 0usize); 6];
-    for i in 0..n {
+    for i in 0..batch.len() {
         let p = &probs[i * 6..i * 6 + 5];
-        let best = (0..5).max_by(|&x, &y| p[x].total_cmp(&p[y])).unwrap_or(4);
-        let mass: f32 = (0..5).filter(|&k| shortens[i][k]).map(|k| p[k]).sum();
-        let row = match dist[i] {
+        let shortens = batch.shortens[i];
+        let mass: f32 = (0..5).filter(|&k| shortens[k]).map(|k| p[k]).sum();
+        let row = match batch.distance[i] {
             1 => 0,
             2 => 1,
             3..=4 => 2,
@@ -81,9 +45,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             9..=14 => 4,
             _ => 5,
         };
-        rows[row].0 += f64::from(u8::from(shortens[i][best]));
+        rows[row].0 += f64::from(u8::from(greedy[i]));
         rows[row].1 += f64::from(mass);
-        rows[row].2 += shortens[i].iter().filter(|&&s| s).count() as f64 / 5.0;
+        rows[row].2 += shortens.iter().filter(|&&s| s).count() as f64 / 5.0;
         rows[row].3 += 1;
     }
     println!(

@@ -7,6 +7,7 @@
 //! - [`train`]: the embedded default: service, learner and actors in one process;
 //! - [`signals`]: SIGTERM/SIGINT → checkpoint and stop;
 //! - [`eval`]: the paper's evaluation tables;
+//! - [`probe`]: goal-conditioning probes on FalloutWorld;
 //! - [`metrics`]: CSV, TensorBoard events and learning-curve PNGs;
 //! - [`checkpoint`]: exact resumption.
 
@@ -15,6 +16,7 @@ pub mod config;
 pub mod eval;
 pub mod metrics;
 pub mod ppo;
+pub mod probe;
 pub mod service;
 pub mod setup;
 pub mod signals;

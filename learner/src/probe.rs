@@ -1,0 +1,163 @@
+//! Goal-conditioning probes on FalloutWorld: batches of single-reach tasks `F loc(goal)` with
+//! the agent alone on an empty map, so the goal is only in the sequence, and how often a
+//! network's most likely move shortens the path. The goal-conditioning test fits a network to
+//! these batches; the `fallout_probe` example measures a trained policy on them.
+
+use actor::env::fallout::{CELLS, SIDE};
+use policy::burn::prelude::*;
+use policy::distribution::mask_logits;
+use policy::layers::{floats, ints, to_vec};
+use policy::{ActorCritic, EncodedTensors, NetConfig, TaskContext, encode};
+use proto::{BoolFormula, Proposition, ReachAvoid, Sequence};
+use rand::Rng;
+
+/// The five FalloutWorld actions (up, down, left, right, stay) and ε: the head's width.
+const HEAD: usize = 6;
+
+/// A batch of single-reach tasks `F loc(goal)` from random cells.
+pub struct GoalBatch {
+    /// One-hot agent cell on channel 0, empty radiation channel: `[n, 2·CELLS]`.
+    pub obs: Vec<f32>,
+    pub sequences: Vec<Sequence>,
+    pub props: Vec<Vec<Proposition>>,
+    /// A shortest-path move: along x first, then y (0 up, 1 down, 2 left, 3 right).
+    pub label: Vec<i64>,
+    /// Per sample, which of the five actions shorten the path.
+    pub shortens: Vec<[bool; 5]>,
+    /// Per sample, the Manhattan distance from the agent to the goal.
+    pub distance: Vec<usize>,
+}
+
+impl GoalBatch {
+    /// `n` tasks, goals drawn uniformly from `goals`, the agent uniformly on another cell.
+    pub fn sample(n: usize, goals: &[[u8; 2]], rng: &mut impl Rng) -> GoalBatch {
+        let mut b = GoalBatch {
+            obs: vec![0.0; n * 2 * CELLS],
+            sequences: Vec::with_capacity(n),
+            props: Vec::with_capacity(n),
+            label: Vec::with_capacity(n),
+            shortens: Vec::with_capacity(n),
+            distance: Vec::with_capacity(n),
+        };
+        if goals.is_empty() {
+            return GoalBatch {
+                obs: Vec::new(),
+                ..b
+            };
+        }
+        for i in 0..n {
+            let [gx, gy] = goals[rng.random_range(0..goals.len())].map(usize::from);
+            let (ax, ay) = loop {
+                let (x, y) = (rng.random_range(0..SIDE), rng.random_range(0..SIDE));
+                if (x, y) != (gx, gy) {
+                    break (x, y);
+                }
+            };
+            b.obs[i * 2 * CELLS + ay * SIDE + ax] = 1.0;
+            b.shortens.push([gy > ay, gy < ay, gx < ax, gx > ax, false]);
+            b.label.push(match (gx.cmp(&ax), gy > ay) {
+                (std::cmp::Ordering::Greater, _) => 3,
+                (std::cmp::Ordering::Less, _) => 2,
+                (std::cmp::Ordering::Equal, true) => 0,
+                (std::cmp::Ordering::Equal, false) => 1,
+            });
+            b.distance.push(ax.abs_diff(gx) + ay.abs_diff(gy));
+            let p = Proposition::instance("loc", vec![gx as f64, gy as f64]);
+            b.sequences.push(Sequence::new(vec![ReachAvoid {
+                reach: BoolFormula::Prop(p.clone()),
+                avoid: BoolFormula::False,
+            }]));
+            b.props.push(vec![p]);
+        }
+        b
+    }
+
+    pub fn len(&self) -> usize {
+        self.label.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.label.is_empty()
+    }
+
+    /// The network's action logits `[n, 6]` with ε masked out (no jump is possible here).
+    pub fn logits(&self, model: &ActorCritic, net: &NetConfig, device: &Device) -> Tensor<2> {
+        let n = self.len();
+        let contexts: Vec<TaskContext<'_>> = (0..n)
+            .map(|i| TaskContext {
+                sequence: &self.sequences[i],
+                props: &self.props[i],
+            })
+            .collect();
+        let enc = EncodedTensors::new(net, &encode(net, &contexts), device);
+        let out = model.forward(
+            floats(self.obs.clone(), [n, 2 * CELLS], device),
+            &enc,
+            ints((0..n as i64).collect(), device),
+        );
+        mask_logits(out.head, Tensor::zeros([n, 1], device))
+    }
+
+    /// Per sample, whether the most likely of the five moves shortens the path, given
+    /// row-major scores (logits or probabilities) `[n, 6]`.
+    pub fn greedy_shortens(&self, scores: &[f32]) -> Vec<bool> {
+        self.shortens
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let row = &scores[i * HEAD..i * HEAD + 5];
+                let best = (0..5)
+                    .max_by(|&x, &y| row[x].total_cmp(&row[y]))
+                    .unwrap_or(4);
+                s[best]
+            })
+            .collect()
+    }
+
+    /// Fraction of the batch where the network's most likely move shortens the path.
+    pub fn accuracy(&self, model: &ActorCritic, net: &NetConfig, device: &Device) -> f64 {
+        let right = self.greedy_shortens(&to_vec(self.logits(model, net, device)));
+        right.iter().filter(|&&r| r).count() as f64 / self.len().max(1) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use actor::env::fallout::moved;
+    use rand::SeedableRng;
+
+    /// Labels, shortening moves and distances agree with the one-hot agent cell and the goal.
+    #[test]
+    fn samples_are_consistent() {
+        let goals = actor::propsets::checkerboard(0);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let b = GoalBatch::sample(500, &goals, &mut rng);
+        assert_eq!(b.len(), 500);
+        for i in 0..b.len() {
+            let cell = (0..CELLS)
+                .find(|&c| b.obs[i * 2 * CELLS + c] == 1.0)
+                .expect("agent cell");
+            let (ax, ay) = (cell % SIDE, cell / SIDE);
+            let loc = match &b.sequences[i].steps[0].reach {
+                BoolFormula::Prop(p) => p.clone(),
+                other => panic!("reach {other:?}"),
+            };
+            let [gx, gy] = [loc.params[0] as usize, loc.params[1] as usize];
+            assert!(goals.contains(&[gx as u8, gy as u8]));
+            assert_eq!(b.distance[i], ax.abs_diff(gx) + ay.abs_diff(gy));
+            assert!(b.distance[i] > 0);
+            assert!(
+                b.shortens[i][b.label[i] as usize],
+                "label must shorten the path"
+            );
+            // The environment's own move: an action shortens the path iff it lowers the
+            // distance.
+            for k in 0..5 {
+                let (nx, ny) = (moved(cell, k) % SIDE, moved(cell, k) / SIDE);
+                let d = nx.abs_diff(gx) + ny.abs_diff(gy);
+                assert_eq!(b.shortens[i][k], d < b.distance[i], "move {k}");
+            }
+        }
+    }
+}
