@@ -209,12 +209,12 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let opts = run.options()?;
             let session = transport::open(&connect).map_err(|e| e.to_string())?;
-            let learner = learner::service::LearnerOptions::new(
-                &opts,
+            let learner = learner::service::LearnerOptions {
+                run: opts,
                 max_lag,
-                std::time::Duration::from_secs(batch_timeout),
+                batch_timeout: std::time::Duration::from_secs(batch_timeout),
                 min_actors,
-            );
+            };
             let stop = learner::signals::stop_flag();
             let summary =
                 learner::service::run_learner(&session, &connect.keys(), &learner, &stop)?;
@@ -223,7 +223,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 rejected = summary.rejected,
                 "learner stopped"
             );
-            report(&opts, &summary);
+            report(&learner.run, &summary);
             Ok(())
         }
         Command::Eval {

@@ -23,9 +23,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use actor::{CurriculumState, EnvKind, PropSetKind};
+use actor::CurriculumState;
 use indicatif::{ProgressBar, ProgressStyle};
-use policy::Method;
 use proto::TrajectoryBatch;
 use proto::wire::{self, Message, Reseed, Weights};
 use rand::RngCore;
@@ -33,7 +32,6 @@ use transport::zenoh::Wait;
 use transport::{Counters, Keys, Reliable, zenoh};
 
 use crate::checkpoint::{self, Checkpoint, TrainState};
-use crate::config::TrainConfig;
 use crate::metrics::{MetricsLog, Row, plot};
 use crate::ppo::Ppo;
 use crate::setup::net_config;
@@ -41,16 +39,8 @@ use crate::setup::net_config;
 /// What to train and how to coordinate.
 #[derive(Clone, Debug)]
 pub struct LearnerOptions {
-    pub env: EnvKind,
-    pub method: Method,
-    pub seed: u64,
-    pub out: PathBuf,
-    pub config: TrainConfig,
-    pub resume: bool,
-    pub props: PropSetKind,
-    pub progress: bool,
-    /// Ask actors to evaluate on the reach-avoid templates every this many updates (0: never).
-    pub eval_every: usize,
+    /// The run: environment, method, seed, directory, configuration, evaluation.
+    pub run: crate::train::TrainOptions,
     /// Accept batches up to this many versions old (0: synchronous).
     pub max_lag: u64,
     /// Longest wait for an update's batches before going on with those that arrived.
@@ -59,31 +49,6 @@ pub struct LearnerOptions {
     /// knows how many it started, so no update depends on who joined first); later updates
     /// follow the actors' liveliness.
     pub min_actors: usize,
-}
-
-impl LearnerOptions {
-    /// A run's options plus how to coordinate its actors.
-    pub fn new(
-        run: &crate::train::TrainOptions,
-        max_lag: u64,
-        batch_timeout: Duration,
-        min_actors: usize,
-    ) -> Self {
-        LearnerOptions {
-            env: run.env,
-            method: run.method,
-            seed: run.seed,
-            out: run.out.clone(),
-            config: run.config.clone(),
-            resume: run.resume,
-            props: run.props,
-            progress: run.progress,
-            eval_every: run.eval_every,
-            max_lag,
-            batch_timeout,
-            min_actors,
-        }
-    }
 }
 
 /// The outcome of a run.
@@ -128,11 +93,11 @@ pub fn run_learner(
     opts: &LearnerOptions,
     stop: &AtomicBool,
 ) -> Result<TrainSummary, String> {
-    let c = &opts.config;
-    std::fs::create_dir_all(&opts.out)
-        .map_err(|e| format!("creating {}: {e}", opts.out.display()))?;
-    let net = net_config(opts.env, opts.method, c.paper_networks);
-    let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.seed);
+    let c = &opts.run.config;
+    std::fs::create_dir_all(&opts.run.out)
+        .map_err(|e| format!("creating {}: {e}", opts.run.out.display()))?;
+    let net = net_config(opts.run.env, opts.run.method, c.paper_networks);
+    let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.run.seed);
     let mut curricula: BTreeMap<u32, String> = BTreeMap::new();
     let (mut update, mut step, mut elapsed) = (0u64, 0u64, 0.0f64);
     // Actors restart their episodes at checkpoint boundaries; a resume restarts at the last.
@@ -140,16 +105,16 @@ pub fn run_learner(
         epoch: 0,
         curricula: Vec::new(),
     });
-    if opts.resume {
-        let ck = checkpoint::load(&opts.out)?;
-        if ck.state.env != opts.env.name() || ck.state.method != opts.method.name() {
+    if opts.run.resume {
+        let ck = checkpoint::load(&opts.run.out)?;
+        if ck.state.env != opts.run.env.name() || ck.state.method != opts.run.method.name() {
             return Err(format!(
                 "checkpoint in {} is {} on {}, not {} on {}",
-                opts.out.display(),
+                opts.run.out.display(),
                 ck.state.method,
                 ck.state.env,
-                opts.method,
-                opts.env
+                opts.run.method,
+                opts.run.env
             ));
         }
         ppo.load_weights(&ck.weights).map_err(|e| e.to_string())?;
@@ -170,7 +135,7 @@ pub fn run_learner(
         tracing::info!(update, version = ppo.version, "resuming from checkpoint");
     }
     write_run_files(opts, &net)?;
-    let mut log = MetricsLog::open(&opts.out, opts.resume).map_err(|e| e.to_string())?;
+    let mut log = MetricsLog::open(&opts.run.out, opts.run.resume).map_err(|e| e.to_string())?;
 
     // zenoh: weights out, trajectories and liveliness in.
     let instance = rand::rng().next_u64();
@@ -248,13 +213,13 @@ pub fn run_learner(
     };
 
     let total = c.ppo.total_steps;
-    let bar = progress_bar(opts.progress, total, step);
+    let bar = progress_bar(opts.run.progress, total, step);
     let start = Instant::now();
     let want = c.ppo.batch_size();
     publish(&ppo, reseed.take(), false)?;
     // The weights under evaluation, kept until their results arrive so the best are saved.
     let mut evaluating: Option<(u64, u64, Vec<u8>)> = None;
-    let mut best = checkpoint::best_eval(&opts.out);
+    let mut best = checkpoint::best_eval(&opts.run.out);
     let mut interrupted = false;
     let mut first = true;
     while step < total {
@@ -400,7 +365,7 @@ pub fn run_learner(
             && let Some((version, at_step, weights)) = evaluating.take()
             && best.is_none_or(|b| success > b)
         {
-            checkpoint::save_best(&opts.out, &weights, version, at_step, success)?;
+            checkpoint::save_best(&opts.run.out, &weights, version, at_step, success)?;
             best = Some(success);
         }
         log.push(row).map_err(|e| e.to_string())?;
@@ -423,7 +388,7 @@ pub fn run_learner(
         }
         if step < total {
             // Evaluation results come back with the next batches.
-            let evaluate = opts.eval_every > 0 && update % opts.eval_every as u64 == 0;
+            let evaluate = opts.run.eval_every > 0 && update % opts.run.eval_every as u64 == 0;
             if evaluate {
                 evaluating = Some((ppo.version, step, ppo.weights()));
             }
@@ -437,14 +402,14 @@ pub fn run_learner(
     if interrupted {
         tracing::info!(update, "stopping: writing a checkpoint");
     } else {
-        std::fs::write(opts.out.join("final.safetensors"), ppo.weights())
+        std::fs::write(opts.run.out.join("final.safetensors"), ppo.weights())
             .map_err(|e| e.to_string())?;
     }
     save(opts, &ppo, update, step, secs, &curricula)?;
     if let Err(e) = plot(
         &log.history,
-        &format!("{} on {}", opts.method, opts.env),
-        &opts.out.join("curves.png"),
+        &format!("{} on {}", opts.run.method, opts.run.env),
+        &opts.run.out.join("curves.png"),
     ) {
         tracing::warn!("learning curves not drawn: {e}");
     }
@@ -459,7 +424,7 @@ pub fn run_learner(
         "stale": stale,
         "interrupted": interrupted,
     });
-    if let Err(e) = std::fs::write(opts.out.join("learner-stats.json"), stats.to_string()) {
+    if let Err(e) = std::fs::write(opts.run.out.join("learner-stats.json"), stats.to_string()) {
         tracing::warn!("writing learner-stats.json: {e}");
     }
     Ok(TrainSummary {
@@ -470,9 +435,9 @@ pub fn run_learner(
         stale,
         rejected: wrong + malformed,
         weights: if interrupted {
-            opts.out.join("checkpoint").join("weights.safetensors")
+            opts.run.out.join("checkpoint").join("weights.safetensors")
         } else {
-            opts.out.join("final.safetensors")
+            opts.run.out.join("final.safetensors")
         },
     })
 }
@@ -480,19 +445,19 @@ pub fn run_learner(
 fn write_run_files(opts: &LearnerOptions, net: &policy::NetConfig) -> Result<(), String> {
     let err = |e: std::io::Error| e.to_string();
     std::fs::write(
-        opts.out.join("config.toml"),
-        toml::to_string(&opts.config).map_err(|e| e.to_string())?,
+        opts.run.out.join("config.toml"),
+        toml::to_string(&opts.run.config).map_err(|e| e.to_string())?,
     )
     .map_err(err)?;
     let run_info = serde_json::json!({
-        "env": opts.env.name(),
-        "method": opts.method.name(),
-        "seed": opts.seed,
-        "props": format!("{:?}", opts.props).to_lowercase(),
+        "env": opts.run.env.name(),
+        "method": opts.run.method.name(),
+        "seed": opts.run.seed,
+        "props": format!("{:?}", opts.run.props).to_lowercase(),
     });
-    std::fs::write(opts.out.join("run.json"), run_info.to_string()).map_err(err)?;
+    std::fs::write(opts.run.out.join("run.json"), run_info.to_string()).map_err(err)?;
     std::fs::write(
-        opts.out.join("net.json"),
+        opts.run.out.join("net.json"),
         serde_json::to_string_pretty(net).map_err(|e| e.to_string())?,
     )
     .map_err(err)
@@ -516,20 +481,20 @@ fn save(
         }
     }
     let state = TrainState {
-        env: opts.env.name().to_string(),
-        method: opts.method.name().to_string(),
-        seed: opts.seed,
+        env: opts.run.env.name().to_string(),
+        method: opts.run.method.name().to_string(),
+        seed: opts.run.seed,
         update,
         step,
         version: ppo.version,
         elapsed_seconds: elapsed,
         ppo_rng: ppo.rng().clone(),
         curricula: states,
-        config: opts.config.clone(),
-        props: format!("{:?}", opts.props).to_lowercase(),
+        config: opts.run.config.clone(),
+        props: format!("{:?}", opts.run.props).to_lowercase(),
     };
     checkpoint::save(
-        &opts.out,
+        &opts.run.out,
         &Checkpoint {
             state,
             weights: ppo.weights(),

@@ -97,7 +97,12 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, String> {
                 .map_err(|e| e.to_string())?,
         );
     }
-    let learner = LearnerOptions::new(opts, 0, Duration::from_secs(600), actors);
+    let learner = LearnerOptions {
+        run: opts.clone(),
+        max_lag: 0,
+        batch_timeout: Duration::from_secs(600),
+        min_actors: actors,
+    };
     let learner_stop = crate::signals::stop_flag();
     let result = run_learner(&session, &keys, &learner, &learner_stop);
     stop.store(true, Ordering::Relaxed);

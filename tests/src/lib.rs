@@ -229,6 +229,17 @@ impl Cluster {
         ));
     }
 
+    /// The whole cluster: the automaton service, the learner with `--min-actors 2` and
+    /// `learner_extra`, and actors 0 and 1.
+    pub fn start_two_actor_run(&mut self, learner_extra: &[&str]) {
+        self.start_automaton();
+        let mut args = vec!["--min-actors", "2"];
+        args.extend_from_slice(learner_extra);
+        self.start_learner(&args);
+        self.start_actor(0);
+        self.start_actor(1);
+    }
+
     pub fn start_actor(&mut self, id: u32) {
         self.start_actor_with(id, &[]);
     }

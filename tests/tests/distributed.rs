@@ -24,10 +24,7 @@ const LONG: Duration = Duration::from_secs(120);
 fn trains_a_few_updates() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut c = Cluster::new("train", 6, 0);
-    c.start_automaton();
-    c.start_learner(&["--min-actors", "2"]);
-    c.start_actor(0);
-    c.start_actor(1);
+    c.start_two_actor_run(&[]);
     let learner = c.learner.as_mut().expect("learner");
     let code = learner.wait(LONG);
     assert_eq!(code, Some(0), "learner did not finish:\n{}", c.logs());
@@ -43,10 +40,7 @@ fn trains_a_few_updates() {
 fn learner_goes_on_when_an_actor_is_killed() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut c = Cluster::new("kill", 14, 0);
-    c.start_automaton();
-    c.start_learner(&["--min-actors", "2"]);
-    c.start_actor(0);
-    c.start_actor(1);
+    c.start_two_actor_run(&[]);
     assert!(
         wait_until(LONG, || metric_rows(&c.run).len() >= 3),
         "no progress:\n{}",
@@ -82,10 +76,7 @@ fn learner_goes_on_when_an_actor_is_killed() {
 fn restarted_learner_resumes_from_its_checkpoint() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut c = Cluster::new("resume", 40, 2);
-    c.start_automaton();
-    c.start_learner(&["--min-actors", "2"]);
-    c.start_actor(0);
-    c.start_actor(1);
+    c.start_two_actor_run(&[]);
     assert!(
         wait_until(LONG, || metric_rows(&c.run).len() >= 5),
         "no progress:\n{}",
@@ -143,11 +134,8 @@ fn restarted_learner_resumes_from_its_checkpoint() {
 fn actors_recover_when_the_automaton_service_restarts() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut c = Cluster::new("automaton", 30, 0);
-    c.start_automaton();
     // Evaluations after every update make actors query the automaton service each batch.
-    c.start_learner(&["--min-actors", "2", "--eval-every", "1"]);
-    c.start_actor(0);
-    c.start_actor(1);
+    c.start_two_actor_run(&["--eval-every", "1"]);
     assert!(
         wait_until(LONG, || metric_rows(&c.run).len() >= 3),
         "no progress:\n{}",
