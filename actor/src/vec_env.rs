@@ -224,12 +224,11 @@ impl VecEnv {
         if let Some(slot) = self.pending.get_mut(at) {
             *slot = Some(end);
         }
-        while let Some(Some(_)) = self.pending.front() {
-            if let Some(Some(e)) = self.pending.pop_front() {
-                self.pending_base += 1;
-                self.finished.push(e);
-                source.end(&e);
-            }
+        while let Some(&Some(e)) = self.pending.front() {
+            self.pending.pop_front();
+            self.pending_base += 1;
+            self.finished.push(e);
+            source.end(&e);
         }
     }
 

@@ -5,8 +5,9 @@
 //!
 //! `cargo run --release -p learner --example fallout_probe -- RUN/checkpoint/weights.safetensors [--unseen]`
 
+use actor::env::fallout::ACTIONS;
 use actor::propsets::checkerboard;
-use learner::probe::GoalBatch;
+use learner::probe::{GoalBatch, HEAD};
 use policy::burn::prelude::*;
 use policy::burn::tensor::activation::softmax;
 use policy::layers::to_vec;
@@ -34,9 +35,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let names = ["1", "2", "3–4", "5–8", "9–14", "15+"];
     let mut rows = [(0f64, 0f64, 0f64, 0usize); 6];
     for i in 0..batch.len() {
-        let p = &probs[i * 6..i * 6 + 5];
+        let p = &probs[i * HEAD..i * HEAD + ACTIONS];
         let shortens = batch.shortens[i];
-        let mass: f32 = (0..5).filter(|&k| shortens[k]).map(|k| p[k]).sum();
+        let mass: f32 = (0..ACTIONS).filter(|&k| shortens[k]).map(|k| p[k]).sum();
         let row = match batch.distance[i] {
             1 => 0,
             2 => 1,
@@ -47,7 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         rows[row].0 += f64::from(u8::from(greedy[i]));
         rows[row].1 += f64::from(mass);
-        rows[row].2 += shortens.iter().filter(|&&s| s).count() as f64 / 5.0;
+        rows[row].2 += shortens.iter().filter(|&&s| s).count() as f64 / ACTIONS as f64;
         rows[row].3 += 1;
     }
     println!(

@@ -45,6 +45,18 @@ pub fn dir(run: &Path) -> PathBuf {
     run.join("checkpoint")
 }
 
+/// The checkpoint's weights file.
+pub fn weights_path(run: &Path) -> PathBuf {
+    dir(run).join(WEIGHTS)
+}
+
+/// The weights a run leaves once it has spent its whole budget.
+pub fn final_path(run: &Path) -> PathBuf {
+    run.join("final.safetensors")
+}
+
+const WEIGHTS: &str = "weights.safetensors";
+
 /// Writes a checkpoint atomically.
 pub fn save(run: &Path, c: &Checkpoint) -> Result<(), String> {
     let tmp = run.join("checkpoint.tmp");
@@ -53,7 +65,7 @@ pub fn save(run: &Path, c: &Checkpoint) -> Result<(), String> {
         std::fs::remove_dir_all(&tmp).map_err(err)?;
     }
     std::fs::create_dir_all(&tmp).map_err(err)?;
-    std::fs::write(tmp.join("weights.safetensors"), &c.weights).map_err(err)?;
+    std::fs::write(tmp.join(WEIGHTS), &c.weights).map_err(err)?;
     std::fs::write(tmp.join("optimizer.bpk"), &c.optimizer).map_err(err)?;
     let json = serde_json::to_string_pretty(&c.state).map_err(|e| e.to_string())?;
     std::fs::write(tmp.join("state.json"), json).map_err(err)?;
@@ -83,14 +95,14 @@ pub fn load(run: &Path) -> Result<Checkpoint, String> {
         .map_err(|e| format!("{}: {e}", d.join("state.json").display()))?;
     Ok(Checkpoint {
         state,
-        weights: read("weights.safetensors")?,
+        weights: read(WEIGHTS)?,
         optimizer: read("optimizer.bpk")?,
     })
 }
 
 /// The weights of a run: its checkpoint's, or `final.safetensors`.
 pub fn weights(run: &Path) -> Result<Vec<u8>, String> {
-    let fin = run.join("final.safetensors");
+    let fin = final_path(run);
     if fin.exists() {
         return std::fs::read(&fin).map_err(|e| format!("reading {}: {e}", fin.display()));
     }

@@ -3,7 +3,7 @@
 //! network's most likely move shortens the path. The goal-conditioning test fits a network to
 //! these batches; the `fallout_probe` example measures a trained policy on them.
 
-use actor::env::fallout::{CELLS, SIDE};
+use actor::env::fallout::{ACTIONS, CELLS, SIDE};
 use policy::burn::prelude::*;
 use policy::distribution::mask_logits;
 use policy::layers::{floats, ints, to_vec};
@@ -11,8 +11,8 @@ use policy::{ActorCritic, EncodedTensors, NetConfig, TaskContext, encode};
 use proto::{BoolFormula, Proposition, ReachAvoid, Sequence};
 use rand::Rng;
 
-/// The five FalloutWorld actions (up, down, left, right, stay) and ε: the head's width.
-const HEAD: usize = 6;
+/// The head's width: the five FalloutWorld actions (up, down, left, right, stay) and ε.
+pub const HEAD: usize = ACTIONS + 1;
 
 /// A batch of single-reach tasks `F loc(goal)` from random cells.
 pub struct GoalBatch {
@@ -23,7 +23,7 @@ pub struct GoalBatch {
     /// A shortest-path move: along x first, then y (0 up, 1 down, 2 left, 3 right).
     pub label: Vec<i64>,
     /// Per sample, which of the five actions shorten the path.
-    pub shortens: Vec<[bool; 5]>,
+    pub shortens: Vec<[bool; ACTIONS]>,
     /// Per sample, the Manhattan distance from the agent to the goal.
     pub distance: Vec<usize>,
 }
@@ -31,6 +31,7 @@ pub struct GoalBatch {
 impl GoalBatch {
     /// `n` tasks, goals drawn uniformly from `goals`, the agent uniformly on another cell.
     pub fn sample(n: usize, goals: &[[u8; 2]], rng: &mut impl Rng) -> GoalBatch {
+        let n = if goals.is_empty() { 0 } else { n };
         let mut b = GoalBatch {
             obs: vec![0.0; n * 2 * CELLS],
             sequences: Vec::with_capacity(n),
@@ -105,10 +106,10 @@ impl GoalBatch {
             .iter()
             .enumerate()
             .map(|(i, s)| {
-                let row = &scores[i * HEAD..i * HEAD + 5];
-                let best = (0..5)
+                let row = &scores[i * HEAD..i * HEAD + ACTIONS];
+                let best = (0..ACTIONS)
                     .max_by(|&x, &y| row[x].total_cmp(&row[y]))
-                    .unwrap_or(4);
+                    .unwrap_or(ACTIONS - 1);
                 s[best]
             })
             .collect()
@@ -153,7 +154,7 @@ mod tests {
             );
             // The environment's own move: an action shortens the path iff it lowers the
             // distance.
-            for k in 0..5 {
+            for k in 0..ACTIONS {
                 let (nx, ny) = (moved(cell, k) % SIDE, moved(cell, k) / SIDE);
                 let d = nx.abs_diff(gx) + ny.abs_diff(gy);
                 assert_eq!(b.shortens[i][k], d < b.distance[i], "move {k}");

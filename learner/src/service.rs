@@ -402,7 +402,7 @@ pub fn run_learner(
     if interrupted {
         tracing::info!(update, "stopping: writing a checkpoint");
     } else {
-        std::fs::write(opts.run.out.join("final.safetensors"), ppo.weights())
+        std::fs::write(checkpoint::final_path(&opts.run.out), ppo.weights())
             .map_err(|e| e.to_string())?;
     }
     save(opts, &ppo, update, step, secs, &curricula)?;
@@ -435,9 +435,9 @@ pub fn run_learner(
         stale,
         rejected: wrong + malformed,
         weights: if interrupted {
-            opts.run.out.join("checkpoint").join("weights.safetensors")
+            checkpoint::weights_path(&opts.run.out)
         } else {
-            opts.run.out.join("final.safetensors")
+            checkpoint::final_path(&opts.run.out)
         },
     })
 }
