@@ -170,7 +170,7 @@ fn hoa_accepts(a: &Hoa, props: &[Proposition], w: &Lasso) -> bool {
                 .map(|ap| {
                     props
                         .iter()
-                        .position(|p| p.to_string() == *ap)
+                        .position(|p| p.unquoted() == *ap)
                         .is_some_and(|b| l >> b & 1 == 1)
                 })
                 .collect()
@@ -240,4 +240,17 @@ proptest! {
             prop_assert_eq!(hoa_accepts(&without, &props, w), want, "HOA without ε, {} on {:?}", text, w);
         }
     }
+}
+
+/// HOA quotes each AP once: a quoted atom `"x y"` is the AP `"x y"`, not `"\"x y\""`, and a
+/// predicate instance keeps its parameters.
+#[test]
+fn hoa_ap_names_are_the_atom_names() {
+    let text = "\"x y\" U pos(0.5,-1) & F b";
+    let f = proto::parse_ltl(text).unwrap();
+    let ldba = translate_ltl(&f, text, &Options::default()).unwrap();
+    let hoa = read_hoa(&hoa::write_hoa(&ldba, false));
+    let mut aps = hoa.aps.clone();
+    aps.sort();
+    assert_eq!(aps, ["b", "pos(0.5,-1)", "x y"]);
 }

@@ -3,9 +3,12 @@
 //! For random formulae over ≤ 4 atoms with every operator and depth ≤ 5, and random lassos
 //! `u·v^ω`, the LDBA accepts the word (some run, choosing ε-jumps, takes accepting edges
 //! infinitely often) iff the formula holds on it. 2,000 formulae × 50 words = 100,000 cases.
-//! Also: the non-ε part is deterministic and complete on every automaton.
+//! Also: the non-ε part is deterministic and complete on every automaton; and the same check
+//! on formulae printed in Spot's compact style (`GFa`, `a Ub`, `V`, `TRUE`), parsed back.
 
 mod common;
+#[path = "../../proto/tests/support/spot_style.rs"]
+mod spot_style;
 
 use automaton_service::semantics::{accepts, holds};
 use automaton_service::{Options, translate_ltl};
@@ -13,6 +16,8 @@ use proptest::prelude::*;
 
 const FORMULAS: u32 = 2_000;
 const WORDS: usize = 50;
+const COMPACT_FORMULAS: u32 = 1_000;
+const COMPACT_WORDS: usize = 30;
 
 fn check_deterministic(ldba: &mut automaton_service::Ldba) -> Result<(), TestCaseError> {
     let care = ldba.care();
@@ -102,6 +107,40 @@ proptest! {
         }
         if ldba.finite {
             check_finite(&ldba, &f, &props, &words)?;
+        }
+    }
+}
+
+/// Atoms whose names Spot's lexer treats specially when glued: `Ub` right after `U` is an atom,
+/// `F0` is an atom, `x y` needs quotes.
+const TRICKY: [&str; 4] = ["a", "Ub", "F0", "x y"];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: COMPACT_FORMULAS, ..ProptestConfig::default() })]
+
+    /// The same exact-semantics check on formulae written the way Spot's tools write them
+    /// (`GFa`, `a Ub`, `V`, `TRUE`, `1`, Unicode operators): the parse of the compact text must
+    /// have the language of the tree it was printed from.
+    #[test]
+    fn compact_spot_strings_have_the_language_of_their_tree(
+        f in common::formula(4, 5),
+        seed in any::<u64>(),
+        words in proptest::collection::vec(common::lasso(4), COMPACT_WORDS),
+    ) {
+        let rename = |p: &proto::Proposition| {
+            let i = ["a", "b", "c", "d"].iter().position(|n| *n == p.name).unwrap_or(0);
+            proto::Ltl::atom(TRICKY[i])
+        };
+        let f = f.map_atoms(&mut |p| rename(p));
+        let props: Vec<proto::Proposition> =
+            TRICKY.iter().map(|n| proto::Proposition::atom(*n)).collect();
+        let text = spot_style::print(&f, &mut spot_style::Choices::new(seed));
+        let parsed = proto::parse_ltl(&text).map_err(|e| TestCaseError::fail(format!("{text}: {e}")))?;
+        let ldba = translate_ltl(&parsed, &text, &Options::default()).expect("translation");
+        for w in &words {
+            let want = holds(&f, &props, w);
+            let got = accepts(&ldba, &props, w);
+            prop_assert_eq!(want, got, "{} (tree {}) on {:?}: semantics {} but automaton {}", text, f, w, want, got);
         }
     }
 }

@@ -11,7 +11,8 @@ use std::fmt;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use crate::ltl::{ParseError, Parsed, Parser, Tok, lex};
+use crate::lexer::{Tok, lex};
+use crate::ltl::{ParseError, Parsed, Parser};
 use crate::proposition::Proposition;
 
 /// A Boolean formula over propositions, with a distinguished ε.
@@ -155,6 +156,7 @@ fn bool_expr(
             Tok::Or => (2, 3),
             Tok::Xor => (3, 4),
             Tok::And => (4, 5),
+            Tok::Star => (5, 6),
             Tok::Until | Tok::Release | Tok::WeakUntil | Tok::StrongRelease => {
                 return Err(p.error("temporal operators are not allowed in a Boolean formula"));
             }
@@ -169,7 +171,7 @@ fn bool_expr(
         p.count_node(depth)?;
         let (a, b) = (lhs.node, rhs.node);
         let node = match op {
-            Tok::And => BoolFormula::and([a, b]),
+            Tok::And | Tok::Star => BoolFormula::and([a, b]),
             Tok::Or => BoolFormula::or([a, b]),
             Tok::Implies => BoolFormula::or([!a, b]),
             Tok::Equiv => BoolFormula::or([
@@ -212,17 +214,6 @@ fn bool_prefix(p: &mut Parser<'_>, depth: usize) -> Result<Parsed<BoolFormula>, 
             p.bump();
             Ok(Parsed::new(BoolFormula::False, 1))
         }
-        Tok::Number(n) if n == "1" || n == "0" => {
-            p.bump();
-            Ok(Parsed::new(
-                if n == "1" {
-                    BoolFormula::True
-                } else {
-                    BoolFormula::False
-                },
-                1,
-            ))
-        }
         Tok::Epsilon => {
             p.bump();
             Ok(Parsed::new(BoolFormula::Epsilon, 1))
@@ -230,17 +221,11 @@ fn bool_prefix(p: &mut Parser<'_>, depth: usize) -> Result<Parsed<BoolFormula>, 
         Tok::Name(name) => {
             p.bump();
             p.count_node(1)?;
-            let params = if *p.peek() == Tok::LParen {
-                p.params()?
-            } else {
-                Vec::new()
-            };
-            Ok(Parsed::new(
-                BoolFormula::Prop(Proposition { name, params }),
-                1,
-            ))
+            let (prop, negated) = p.atom(name)?;
+            let atom = BoolFormula::Prop(prop);
+            Ok(Parsed::new(if negated { !atom } else { atom }, 1))
         }
-        Tok::Next | Tok::Finally | Tok::Globally => {
+        Tok::Next | Tok::Finally | Tok::Globally | Tok::Bracket(_) => {
             Err(p.error("temporal operators are not allowed in a Boolean formula"))
         }
         _ => Err(p.expected("a Boolean formula (atom, constant, '!' or '(')")),

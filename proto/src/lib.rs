@@ -8,6 +8,7 @@
 pub mod automaton;
 pub mod boolean;
 pub mod constraint;
+mod lexer;
 pub mod ltl;
 pub mod proposition;
 pub mod spaces;

@@ -1,27 +1,34 @@
 //! LTL formulae in Spot's syntax: the abstract syntax tree, a parser and a printer.
 //!
-//! Grammar, from the loosest to the tightest binding (as in Spot's `parse.yy`):
+//! Grammar, from the loosest to the tightest binding (as in Spot's `parsetl.yy`; the lexical
+//! rules, such as `GFa` being `G F a`, are in `lexer`):
 //!
 //! | operators | associativity |
 //! |---|---|
-//! | `->` `=>` `-->`, `<->` `<=>` `<-->` | right |
-//! | `\|` `\|\|` `\/` | left |
-//! | `xor` `^` | left |
-//! | `&` `&&` `/\` | left |
-//! | `U` `R` `W` `M` | right |
-//! | prefix `F` `<>`, `G` `[]` | — |
-//! | prefix `X` | — |
-//! | prefix `!` `~` | — |
+//! | `->` `=>` `-->` `→`, `<->` `<=>` `<-->` `↔` | right |
+//! | `\|` `\|\|` `\/` `+` `∨` | left |
+//! | `xor` `^` `⊕` | left |
+//! | `&` `&&` `/\` `∧` | left |
+//! | `*` (Wring's conjunction) | left |
+//! | `U`, `R` `V`, `W`, `M` | right |
+//! | prefix `F` `<>` `F[n..m]`, `G` `[]` `G[n..m]` | — |
+//! | prefix `X` `()` `X[n]` `X[!]` | — |
+//! | prefix `!` `~` `¬` | — |
 //!
-//! Constants are `true`, `false`, `1` and `0`. Atoms are identifiers (`[A-Za-z_][A-Za-z0-9_.]*`),
-//! "quoted names", or predicate instances `name(p1, …, pn)` with numeric parameters. A bare run of
-//! `F`, `G` and `X` such as `GF` is read as stacked operators.
+//! Constants are `true` and `false` in any letter case, `1` and `0`. Atoms are identifiers,
+//! "quoted names", or predicate instances `name(p1, …, pn)` with numeric parameters (PlatoLTL's
+//! extension), optionally followed by Wring's `=0` (negated) or `=1`. Bounded operators are
+//! expanded as Spot expands them: `X[2] a = X X a`, `F[1..3] a = X(a | X(a | X a))`,
+//! `G[2..] a = X X G a`. Strong next (`X[!]`, `Ⓧ`) is `X`: the two agree on infinite words.
+//! PSL/SERE syntax is rejected with a message that says so. `deploy/AUTOMATON_API.md` lists
+//! every form with its behaviour.
 //!
 //! Parsing never panics and never overflows the stack: input size, node count and nesting depth
 //! are bounded, and every error names its position with a caret.
 
 use std::fmt;
 
+use crate::lexer::{Bracket, Tok, Token, lex};
 use crate::proposition::Proposition;
 
 /// Longest accepted input, in bytes.
@@ -177,7 +184,7 @@ pub struct ParseError {
 }
 
 impl ParseError {
-    fn new(input: &str, offset: usize, message: impl Into<String>) -> Self {
+    pub(crate) fn new(input: &str, offset: usize, message: impl Into<String>) -> Self {
         ParseError {
             input: input.to_string(),
             offset: offset.min(input.len()),
@@ -220,218 +227,6 @@ impl fmt::Display for ParseError {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Lexer
-
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) enum Tok {
-    Name(String),
-    Number(String),
-    LParen,
-    RParen,
-    Comma,
-    Not,
-    And,
-    Or,
-    Xor,
-    Implies,
-    Equiv,
-    Next,
-    Finally,
-    Globally,
-    Until,
-    Release,
-    WeakUntil,
-    StrongRelease,
-    True,
-    False,
-    /// `EPSILON`, meaningful only in Boolean formulae of reach-avoid sequences.
-    Epsilon,
-    Eof,
-}
-
-impl Tok {
-    pub(crate) fn describe(&self) -> String {
-        match self {
-            Tok::Name(n) => format!("atom '{n}'"),
-            Tok::Number(n) => format!("number '{n}'"),
-            Tok::LParen => "'('".into(),
-            Tok::RParen => "')'".into(),
-            Tok::Comma => "','".into(),
-            Tok::Not => "'!'".into(),
-            Tok::And => "'&'".into(),
-            Tok::Or => "'|'".into(),
-            Tok::Xor => "'xor'".into(),
-            Tok::Implies => "'->'".into(),
-            Tok::Equiv => "'<->'".into(),
-            Tok::Next => "'X'".into(),
-            Tok::Finally => "'F'".into(),
-            Tok::Globally => "'G'".into(),
-            Tok::Until => "'U'".into(),
-            Tok::Release => "'R'".into(),
-            Tok::WeakUntil => "'W'".into(),
-            Tok::StrongRelease => "'M'".into(),
-            Tok::True => "'true'".into(),
-            Tok::False => "'false'".into(),
-            Tok::Epsilon => "'EPSILON'".into(),
-            Tok::Eof => "end of input".into(),
-        }
-    }
-}
-
-/// Splits `input` into tokens with their byte offsets. The last token is always `Eof`.
-pub(crate) fn lex(input: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
-    if input.len() > MAX_INPUT_BYTES {
-        return Err(ParseError::new(
-            input,
-            MAX_INPUT_BYTES,
-            format!("input longer than {MAX_INPUT_BYTES} bytes"),
-        ));
-    }
-    let bytes = input.as_bytes();
-    let mut toks = Vec::new();
-    let mut i = 0;
-    let at = |i: usize| bytes.get(i).copied().unwrap_or(0);
-    while i < bytes.len() {
-        let c = bytes[i];
-        let start = i;
-        if c.is_ascii_whitespace() {
-            i += 1;
-            continue;
-        }
-        let (tok, len) = match c {
-            b'(' => (Tok::LParen, 1),
-            b')' => (Tok::RParen, 1),
-            b',' => (Tok::Comma, 1),
-            b'!' | b'~' => (Tok::Not, 1),
-            b'&' if at(i + 1) == b'&' => (Tok::And, 2),
-            b'&' => (Tok::And, 1),
-            b'|' if at(i + 1) == b'|' => (Tok::Or, 2),
-            b'|' => (Tok::Or, 1),
-            b'/' if at(i + 1) == b'\\' => (Tok::And, 2),
-            b'\\' if at(i + 1) == b'/' => (Tok::Or, 2),
-            b'^' => (Tok::Xor, 1),
-            b'-' if at(i + 1) == b'>' => (Tok::Implies, 2),
-            b'-' if at(i + 1) == b'-' && at(i + 2) == b'>' => (Tok::Implies, 3),
-            b'=' if at(i + 1) == b'>' => (Tok::Implies, 2),
-            b'<' if at(i + 1) == b'-' && at(i + 2) == b'>' => (Tok::Equiv, 3),
-            b'<' if at(i + 1) == b'=' && at(i + 2) == b'>' => (Tok::Equiv, 3),
-            b'<' if at(i + 1) == b'-' && at(i + 2) == b'-' && at(i + 3) == b'>' => (Tok::Equiv, 4),
-            b'<' if at(i + 1) == b'>' => (Tok::Finally, 2),
-            b'[' if at(i + 1) == b']' => (Tok::Globally, 2),
-            b'"' => {
-                let mut name = String::new();
-                let mut j = i + 1;
-                let mut closed = false;
-                while j < bytes.len() {
-                    match bytes[j] {
-                        b'"' => {
-                            closed = true;
-                            j += 1;
-                            break;
-                        }
-                        b'\\' if matches!(at(j + 1), b'"' | b'\\') => {
-                            name.push(at(j + 1) as char);
-                            j += 2;
-                        }
-                        _ => {
-                            // Copy one whole UTF-8 character.
-                            let ch = input[j..].chars().next().unwrap_or('\u{fffd}');
-                            name.push(ch);
-                            j += ch.len_utf8();
-                        }
-                    }
-                }
-                if !closed {
-                    return Err(ParseError::new(input, start, "unterminated quoted name"));
-                }
-                if name.is_empty() {
-                    return Err(ParseError::new(input, start, "empty quoted name"));
-                }
-                toks.push((Tok::Name(name), start));
-                i = j;
-                continue;
-            }
-            c if c.is_ascii_digit()
-                || (c == b'.' && at(i + 1).is_ascii_digit())
-                || ((c == b'-' || c == b'+')
-                    && (at(i + 1).is_ascii_digit()
-                        || (at(i + 1) == b'.' && at(i + 2).is_ascii_digit()))) =>
-            {
-                let mut j = i + 1;
-                while j < bytes.len() && bytes[j].is_ascii_digit() {
-                    j += 1;
-                }
-                if at(j) == b'.' {
-                    j += 1;
-                    while j < bytes.len() && bytes[j].is_ascii_digit() {
-                        j += 1;
-                    }
-                }
-                if matches!(at(j), b'e' | b'E')
-                    && (at(j + 1).is_ascii_digit()
-                        || (matches!(at(j + 1), b'+' | b'-') && at(j + 2).is_ascii_digit()))
-                {
-                    j += 2;
-                    while j < bytes.len() && bytes[j].is_ascii_digit() {
-                        j += 1;
-                    }
-                }
-                (Tok::Number(input[i..j].to_string()), j - i)
-            }
-            c if c.is_ascii_alphabetic() || c == b'_' => {
-                let mut j = i + 1;
-                while j < bytes.len()
-                    && (bytes[j].is_ascii_alphanumeric() || bytes[j] == b'_' || bytes[j] == b'.')
-                {
-                    j += 1;
-                }
-                let word = &input[i..j];
-                let tok = match word {
-                    "true" => Tok::True,
-                    "false" => Tok::False,
-                    "X" => Tok::Next,
-                    "F" => Tok::Finally,
-                    "G" => Tok::Globally,
-                    "U" => Tok::Until,
-                    "R" => Tok::Release,
-                    "W" => Tok::WeakUntil,
-                    "M" => Tok::StrongRelease,
-                    "xor" => Tok::Xor,
-                    "EPSILON" => Tok::Epsilon,
-                    w if w.bytes().all(|b| matches!(b, b'F' | b'G' | b'X')) => {
-                        // `GF`, `FG`, `XX`: stacked unary operators, as in Spot.
-                        for (k, b) in w.bytes().enumerate() {
-                            let t = match b {
-                                b'F' => Tok::Finally,
-                                b'G' => Tok::Globally,
-                                _ => Tok::Next,
-                            };
-                            toks.push((t, i + k));
-                        }
-                        i = j;
-                        continue;
-                    }
-                    w => Tok::Name(w.to_string()),
-                };
-                (tok, j - i)
-            }
-            _ => {
-                let ch = input[i..].chars().next().unwrap_or('?');
-                return Err(ParseError::new(
-                    input,
-                    start,
-                    format!("unexpected character '{ch}'"),
-                ));
-            }
-        };
-        toks.push((tok, start));
-        i += len;
-    }
-    toks.push((Tok::Eof, input.len()));
-    Ok(toks)
-}
-
-// ---------------------------------------------------------------------------------------------
 // Parser
 
 /// Parses an LTL formula in Spot's syntax.
@@ -469,20 +264,23 @@ enum Infix {
     Or,
     Xor,
     And,
+    Star,
     Until,
     Release,
     WeakUntil,
     StrongRelease,
 }
 
+// Spot's precedences (`parsetl.yy`), loosest first.
 const BP_IMPLIES: u8 = 1;
 const BP_OR: u8 = 2;
 const BP_XOR: u8 = 3;
 const BP_AND: u8 = 4;
-const BP_TEMPORAL: u8 = 5;
-const BP_FG: u8 = 6;
-const BP_X: u8 = 7;
-const BP_NOT: u8 = 8;
+const BP_STAR: u8 = 5;
+const BP_TEMPORAL: u8 = 6;
+const BP_FG: u8 = 7;
+const BP_X: u8 = 8;
+const BP_NOT: u8 = 9;
 
 fn infix(tok: &Tok) -> Option<(Infix, u8, u8)> {
     // (operator, left binding power, right binding power); right < left+1 means right-assoc.
@@ -492,6 +290,7 @@ fn infix(tok: &Tok) -> Option<(Infix, u8, u8)> {
         Tok::Or => (Infix::Or, BP_OR, BP_OR + 1),
         Tok::Xor => (Infix::Xor, BP_XOR, BP_XOR + 1),
         Tok::And => (Infix::And, BP_AND, BP_AND + 1),
+        Tok::Star => (Infix::Star, BP_STAR, BP_STAR + 1),
         Tok::Until => (Infix::Until, BP_TEMPORAL, BP_TEMPORAL),
         Tok::Release => (Infix::Release, BP_TEMPORAL, BP_TEMPORAL),
         Tok::WeakUntil => (Infix::WeakUntil, BP_TEMPORAL, BP_TEMPORAL),
@@ -500,15 +299,29 @@ fn infix(tok: &Tok) -> Option<(Infix, u8, u8)> {
     })
 }
 
+/// Which bounded operator a [`Bracket`] follows.
+#[derive(Clone, Copy, PartialEq)]
+enum Bounded {
+    Next,
+    Finally,
+    Globally,
+}
+
+/// A checked bound: `min` steps first, then `max - min` more (`None`: unbounded).
+struct Bound {
+    min: usize,
+    max: Option<usize>,
+}
+
 pub(crate) struct Parser<'a> {
     pub input: &'a str,
-    pub toks: &'a [(Tok, usize)],
+    pub toks: &'a [Token],
     pub pos: usize,
     pub nodes: usize,
 }
 
 impl<'a> Parser<'a> {
-    pub fn new(input: &'a str, toks: &'a [(Tok, usize)]) -> Self {
+    pub fn new(input: &'a str, toks: &'a [Token]) -> Self {
         Parser {
             input,
             toks,
@@ -517,17 +330,22 @@ impl<'a> Parser<'a> {
         }
     }
 
+    fn current(&self) -> &Token {
+        // `lex` always ends with `Eof`, and `bump` never moves past it.
+        &self.toks[self.pos.min(self.toks.len().saturating_sub(1))]
+    }
+
     pub fn peek(&self) -> &Tok {
-        &self.toks[self.pos.min(self.toks.len() - 1)].0
+        &self.current().tok
     }
 
     pub fn offset(&self) -> usize {
-        self.toks[self.pos.min(self.toks.len() - 1)].1
+        self.current().start
     }
 
     pub fn bump(&mut self) -> Tok {
         let t = self.peek().clone();
-        if self.pos < self.toks.len() - 1 {
+        if self.pos + 1 < self.toks.len() {
             self.pos += 1;
         }
         t
@@ -537,23 +355,33 @@ impl<'a> Parser<'a> {
         ParseError::new(self.input, self.offset(), message)
     }
 
+    /// The current token as error messages name it, e.g. `'~'` or `atom 'a'`.
+    pub fn describe(&self) -> String {
+        let t = self.current();
+        let text = self.input.get(t.start..t.end).unwrap_or("");
+        t.tok.describe(text)
+    }
+
     pub fn expected(&self, what: &str) -> ParseError {
-        self.error(format!(
-            "expected {what} but found {}",
-            self.peek().describe()
-        ))
+        self.error(format!("expected {what} but found {}", self.describe()))
     }
 
     pub fn expect_eof(&self) -> Result<(), ParseError> {
-        if *self.peek() == Tok::Eof {
-            Ok(())
-        } else {
-            Err(self.expected("an operator or end of input"))
+        match self.peek() {
+            Tok::Eof => Ok(()),
+            Tok::PostNeg | Tok::PostPos => {
+                Err(self.error(format!("{} may only follow an atom", self.describe())))
+            }
+            _ => Err(self.expected("an operator or end of input")),
         }
     }
 
     pub fn count_node(&mut self, depth: usize) -> Result<(), ParseError> {
-        self.nodes += 1;
+        self.count_nodes(1, depth)
+    }
+
+    fn count_nodes(&mut self, n: usize, depth: usize) -> Result<(), ParseError> {
+        self.nodes = self.nodes.saturating_add(n);
         if self.nodes > MAX_NODES {
             return Err(self.error(format!("formula has more than {MAX_NODES} nodes")));
         }
@@ -594,6 +422,28 @@ impl<'a> Parser<'a> {
         }
     }
 
+    /// An atom after its name token: the name, its parameters if any, and Wring's `=0`/`=1`
+    /// suffix (`p=0` is `!p`).
+    pub fn atom(&mut self, name: String) -> Result<(Proposition, bool), ParseError> {
+        let params = if *self.peek() == Tok::LParen {
+            self.params()?
+        } else {
+            Vec::new()
+        };
+        let negated = match self.peek() {
+            Tok::PostNeg => {
+                self.bump();
+                true
+            }
+            Tok::PostPos => {
+                self.bump();
+                false
+            }
+            _ => false,
+        };
+        Ok((Proposition { name, params }, negated))
+    }
+
     fn expr(&mut self, min_bp: u8, depth: usize) -> Result<Parsed<Ltl>, ParseError> {
         if depth > MAX_DEPTH {
             return Err(self.error(format!("formula nested deeper than {MAX_DEPTH} levels")));
@@ -619,8 +469,8 @@ impl<'a> Parser<'a> {
         let depth = lhs.depth.max(rhs.depth) + 1;
         let b = Box::new;
         let node = match op {
-            Infix::And | Infix::Or => {
-                let is_and = matches!(op, Infix::And);
+            Infix::And | Infix::Star | Infix::Or => {
+                let is_and = !matches!(op, Infix::Or);
                 match (lhs.node, lhs.open_chain) {
                     (Ltl::And(mut xs), true) if is_and => {
                         xs.push(rhs.node);
@@ -682,11 +532,22 @@ impl<'a> Parser<'a> {
                 open_chain: false,
             })
         };
+        let bounded = |this: &mut Self, which: Bounded| {
+            let Some(Tok::Bracket(_)) = this.toks.get(this.pos + 1).map(|t| &t.tok) else {
+                return None;
+            };
+            Some(this.bounded(which, depth))
+        };
         match self.peek().clone() {
             Tok::Not => unary(self, BP_NOT, Ltl::Not),
-            Tok::Next => unary(self, BP_X, Ltl::Next),
-            Tok::Finally => unary(self, BP_FG, Ltl::Finally),
-            Tok::Globally => unary(self, BP_FG, Ltl::Globally),
+            Tok::Next => {
+                bounded(self, Bounded::Next).unwrap_or_else(|| unary(self, BP_X, Ltl::Next))
+            }
+            Tok::Finally => {
+                bounded(self, Bounded::Finally).unwrap_or_else(|| unary(self, BP_FG, Ltl::Finally))
+            }
+            Tok::Globally => bounded(self, Bounded::Globally)
+                .unwrap_or_else(|| unary(self, BP_FG, Ltl::Globally)),
             Tok::LParen => {
                 self.bump();
                 let inner = self.expr(0, depth + 1)?;
@@ -709,23 +570,117 @@ impl<'a> Parser<'a> {
                 self.count_node(1)?;
                 Ok(leaf(Ltl::False))
             }
-            Tok::Number(n) if n == "1" || n == "0" => {
-                self.bump();
-                self.count_node(1)?;
-                Ok(leaf(if n == "1" { Ltl::True } else { Ltl::False }))
-            }
             Tok::Name(name) => {
                 self.bump();
                 self.count_node(1)?;
-                let params = if *self.peek() == Tok::LParen {
-                    self.params()?
-                } else {
-                    Vec::new()
-                };
-                Ok(leaf(Ltl::Atom(Proposition { name, params })))
+                let (p, negated) = self.atom(name)?;
+                if negated {
+                    self.count_node(2)?;
+                    return Ok(Parsed {
+                        node: Ltl::Not(Box::new(Ltl::Atom(p))),
+                        depth: 2,
+                        open_chain: false,
+                    });
+                }
+                Ok(leaf(Ltl::Atom(p)))
             }
             Tok::Epsilon => Err(self.error("EPSILON is only allowed in reach-avoid sequences")),
+            Tok::PostNeg | Tok::PostPos => {
+                Err(self.error(format!("{} may only follow an atom", self.describe())))
+            }
             _ => Err(self.expected("a formula (atom, constant, unary operator or '(')")),
+        }
+    }
+
+    /// `X[n] f`, `F[n..m] f`, `G[n..m] f` and their unbounded forms, expanded into nested `X`
+    /// as Spot does (its `nested_unop_range`); the current token is the operator.
+    fn bounded(&mut self, which: Bounded, depth: usize) -> Result<Parsed<Ltl>, ParseError> {
+        let op_text = match which {
+            Bounded::Next => "X",
+            Bounded::Finally => "F",
+            Bounded::Globally => "G",
+        };
+        self.bump();
+        let bound = match self.bump() {
+            Tok::Bracket(b) => self.check_bound(which, op_text, &b)?,
+            _ => return Err(self.expected("'['")),
+        };
+        let bp = if which == Bounded::Next { BP_X } else { BP_FG };
+        let inner = self.expr(bp, depth + 1)?;
+        let f = inner.node;
+        let (size, depth_f) = (f.size(), inner.depth);
+        // Count what the expansion adds before building it, so that `F[0..254] big` fails
+        // cleanly instead of allocating.
+        let (copies, extra, added_depth) = match bound.max {
+            None => (1, bound.min + 1, bound.min + 1),
+            Some(max) => {
+                let span = max - bound.min;
+                (span + 1, bound.min + 2 * span, bound.min + 2 * span)
+            }
+        };
+        let new_nodes = (copies - 1).saturating_mul(size).saturating_add(extra);
+        self.count_nodes(new_nodes, depth_f.saturating_add(added_depth))?;
+        let join = |x: Ltl, y: Ltl| match which {
+            Bounded::Globally => Ltl::And(vec![x, y]),
+            _ => Ltl::Or(vec![x, y]),
+        };
+        let mut res = match bound.max {
+            None if which == Bounded::Globally => Ltl::Globally(Box::new(f)),
+            None => Ltl::Finally(Box::new(f)),
+            Some(max) => {
+                let mut r = f.clone();
+                for _ in bound.min..max {
+                    r = join(f.clone(), Ltl::Next(Box::new(r)));
+                }
+                r
+            }
+        };
+        for _ in 0..bound.min {
+            res = Ltl::Next(Box::new(res));
+        }
+        Ok(Parsed {
+            node: res,
+            depth: depth_f + added_depth,
+            open_chain: false,
+        })
+    }
+
+    /// The bracket forms Spot accepts after each operator: `X[n]`, `X[!]`, `X[n!]`;
+    /// `F`/`G` with `[n..m]`, `[n..]` (also `:` `,` `to` as separators, `$` or `inf` for no
+    /// upper bound, `!]` for the strong variant).
+    fn check_bound(&self, which: Bounded, op: &str, b: &Bracket) -> Result<Bound, ParseError> {
+        let at = self.pos.checked_sub(1).and_then(|i| self.toks.get(i));
+        let err = |m: String| ParseError::new(self.input, at.map_or(0, |t| t.start), m);
+        match which {
+            Bounded::Next => match (b.min, b.range) {
+                (Some(n), false) => Ok(Bound {
+                    min: n as usize,
+                    max: Some(n as usize),
+                }),
+                (None, false) if b.strong => Ok(Bound {
+                    min: 1,
+                    max: Some(1),
+                }),
+                (None, false) => Err(err(format!(
+                    "{op}[ ] needs a count, e.g. X[3] (X[] is X G, written without a space)"
+                ))),
+                _ => Err(err(format!(
+                    "{op}[…] takes one count, e.g. X[3]; for a range use F[n..m] or G[n..m]"
+                ))),
+            },
+            Bounded::Finally | Bounded::Globally => match (b.min, b.range, b.max) {
+                (Some(n), true, Some(m)) if m < n => {
+                    Err(err(format!("reversed range {op}[{n}..{m}]")))
+                }
+                (Some(n), true, max) => Ok(Bound {
+                    min: n as usize,
+                    max: max.map(|m| m as usize),
+                }),
+                (Some(n), false, _) => Err(err(format!(
+                    "{op}[{n}] expects two bounds, e.g. {op}[{n}..{n}] or {op}[{n}..]"
+                ))),
+                _ => Err(err(format!("{op}[…] expects two bounds, e.g. {op}[1..3]"))),
+            },
         }
     }
 }

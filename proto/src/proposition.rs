@@ -90,21 +90,29 @@ impl Ord for Proposition {
     }
 }
 
-/// Words that the LTL grammar reserves; an atom with such a name must be quoted.
-pub const RESERVED: &[&str] = &[
-    "true", "false", "X", "F", "G", "U", "R", "W", "M", "xor", "EPSILON",
-];
-
-/// Whether `name` can be written bare, without quotes.
+/// Whether `name` can be written bare, without quotes: whether Spot's lexer reads it, where an
+/// operand is expected, as exactly this atom (see `lexer`). `Fa` is `F a`, `U` the operator,
+/// `TRUE` a constant; they must be quoted.
 pub fn is_bare_identifier(name: &str) -> bool {
-    let mut chars = name.chars();
-    match chars.next() {
-        Some(c) if c.is_ascii_alphabetic() || c == '_' => {}
-        _ => return false,
+    let b = name.as_bytes();
+    let word = |c: &u8| c.is_ascii_alphanumeric() || *c == b'_' || *c == b'.';
+    let Some(&first) = b.first() else {
+        return false;
+    };
+    if first.is_ascii_digit() || !b.iter().all(word) {
+        return false;
     }
-    chars.all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')
-        && !RESERVED.contains(&name)
-        && !name.chars().all(|c| matches!(c, 'F' | 'G' | 'X'))
+    // `F`, `G`, `X` begin an atom only when a digit follows.
+    if matches!(first, b'F' | b'G' | b'X') && !b.get(1).is_some_and(u8::is_ascii_digit) {
+        return false;
+    }
+    let keyword = name.eq_ignore_ascii_case("true")
+        || name.eq_ignore_ascii_case("false")
+        || matches!(
+            name,
+            "xor" | "first_match" | "EPSILON" | "U" | "R" | "V" | "W" | "M"
+        );
+    !keyword
 }
 
 /// Writes `name` bare when possible, else quoted with `\"` and `\\` escaped.
@@ -124,22 +132,38 @@ pub fn write_name(f: &mut fmt::Formatter<'_>, name: &str) -> fmt::Result {
     }
 }
 
+impl Proposition {
+    /// The proposition with its name unquoted, `x y(1,2)`, for formats that quote the whole
+    /// text themselves (HOA's `AP:` line).
+    pub fn unquoted(&self) -> String {
+        let mut s = self.name.clone();
+        write_params(&mut s, &self.params);
+        s
+    }
+}
+
+fn write_params(out: &mut impl fmt::Write, params: &[f64]) {
+    if params.is_empty() {
+        return;
+    }
+    let _ = out.write_str("(");
+    for (i, p) in params.iter().enumerate() {
+        if i > 0 {
+            let _ = out.write_str(",");
+        }
+        // `Display` for f64 prints the shortest text that parses back to the same value.
+        let p = if *p == 0.0 { 0.0 } else { *p };
+        let _ = write!(out, "{p}");
+    }
+    let _ = out.write_str(")");
+}
+
 impl fmt::Display for Proposition {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write_name(f, &self.name)?;
-        if !self.params.is_empty() {
-            f.write_str("(")?;
-            for (i, p) in self.params.iter().enumerate() {
-                if i > 0 {
-                    f.write_str(",")?;
-                }
-                // `Display` for f64 prints the shortest text that parses back to the same value.
-                let p = if *p == 0.0 { 0.0 } else { *p };
-                write!(f, "{p}")?;
-            }
-            f.write_str(")")?;
-        }
-        Ok(())
+        let mut params = String::new();
+        write_params(&mut params, &self.params);
+        f.write_str(&params)
     }
 }
 
@@ -160,8 +184,33 @@ mod tests {
             Proposition::instance("r", vec![0.0])
         );
         assert_eq!(Proposition::atom("F").to_string(), "\"F\"");
+        for quoted in [
+            "Fa",
+            "GF",
+            "X",
+            "U",
+            "V",
+            "TRUE",
+            "False",
+            "xor",
+            "first_match",
+            "",
+            "1a",
+        ] {
+            assert!(!is_bare_identifier(quoted), "{quoted}");
+        }
+        for bare in [
+            "a", "F0", "G1x", "X2", "Ua", "Vb", "trueish", "x.y", "_z", ".5", "pos",
+        ] {
+            assert!(is_bare_identifier(bare), "{bare}");
+        }
         assert_eq!(Proposition::atom("a b\"").to_string(), "\"a b\\\"\"");
         assert!(Proposition::atom("a") < Proposition::atom("b"));
+        assert_eq!(Proposition::atom("x y").unquoted(), "x y");
+        assert_eq!(
+            Proposition::instance("x y", vec![1.0, -0.0]).unquoted(),
+            "x y(1,0)"
+        );
         assert!(Proposition::instance("a", vec![1.0]) < Proposition::instance("a", vec![2.0]));
     }
 }

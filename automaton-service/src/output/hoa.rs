@@ -80,7 +80,8 @@ pub fn write_hoa(ldba: &Ldba, no_epsilon: bool) -> String {
     let _ = writeln!(out, "Start: {}", if empty { 0 } else { ldba.initial });
     let _ = write!(out, "AP: {}", ldba.atoms.len());
     for a in &ldba.atoms {
-        let _ = write!(out, " {}", quote(&a.to_string()));
+        // HOA quotes the AP itself: `"x y"`, not `"\"x y\""`.
+        let _ = write!(out, " {}", quote(&a.unquoted()));
     }
     out.push('\n');
     let _ = writeln!(out, "acc-name: Buchi");
