@@ -8,6 +8,11 @@
 //!   rate to sgemm's;
 //! - actor inference samples/s: the forward pass for a batch of environments, with the
 //!   sequence embeddings cached as actors do.
+//!
+//! With `PLATO_TORCH_PYTHON=/path/to/python` (an environment with `bench/requirements.txt`),
+//! it then runs `bench/torch_reference.py`, the same networks and step in PyTorch, on as many
+//! threads (`RAYON_NUM_THREADS`, default: all cores), and prints ours as a ratio of PyTorch's
+//! float32 and bfloat16 figures, measured back to back in one run.
 
 use std::time::Instant;
 
@@ -114,7 +119,30 @@ fn random_sequence(i: usize) -> Sequence {
     Sequence::new(steps)
 }
 
+/// Runs the PyTorch reference with `python` on `threads` threads; its last line is JSON.
+fn torch_reference(python: &str, threads: usize) -> Result<serde_json::Value, String> {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../bench/torch_reference.py");
+    let out = std::process::Command::new(python)
+        .args([script, "--threads", &threads.to_string()])
+        .output()
+        .map_err(|e| format!("running {python} {script}: {e}"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "{script} failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last = text.lines().last().unwrap_or("");
+    serde_json::from_str(last).map_err(|e| format!("reading {script}'s output: {e}"))
+}
+
 fn main() {
+    let threads = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    println!("threads: {threads}");
     let one = sgemm_gflops();
     let burn_mm = burn_matmul_gflops();
     println!("sgemm 4096x512x512 (matrixmultiply): {one:.1} GFLOP/s");
@@ -163,7 +191,8 @@ fn main() {
     };
     let mut ppo = Ppo::new(ppo_config, net.clone(), 1);
     let mut times = Vec::new();
-    for _ in 0..3 {
+    // The first update also allocates; the median of five is the steady state.
+    for _ in 0..5 {
         let stats = ppo.update(std::slice::from_ref(&batch));
         times.push(f64::from(stats.seconds));
     }
@@ -174,6 +203,9 @@ fn main() {
         "learner (PPO minibatch 32768, fwd+bwd+Adam, paper nets): {sps:.0} samples/s = {train_gflops:.1} GFLOP/s dense = {:.0}% of sgemm",
         100.0 * train_gflops / one
     );
+
+    let learner_sps = sps;
+    let mut inference_sps = Vec::new();
 
     // Actor inference with cached sequence embeddings.
     let device = Device::flex();
@@ -202,6 +234,7 @@ fn main() {
             times.push(t.elapsed().as_secs_f64());
         }
         let isps = b as f64 / median(times);
+        inference_sps.push((b, isps));
         println!(
             "actor inference (batch {b}): {isps:.0} samples/s = {:.1} GFLOP/s = {:.0}% of sgemm",
             isps * macs * 2.0 / 1e9,
@@ -213,4 +246,36 @@ fn main() {
         macs * 2.0 * 16.0 / 1e6,
         one * 1e9 / (macs * 2.0 * 16.0)
     );
+    let Ok(python) = std::env::var("PLATO_TORCH_PYTHON") else {
+        return;
+    };
+    match torch_reference(&python, threads) {
+        Err(e) => println!("PyTorch reference not run: {e}"),
+        Ok(t) => {
+            let get = |k: &str| t.get(k).and_then(serde_json::Value::as_f64);
+            println!(
+                "PyTorch {} on {threads} threads (same step, run just after):",
+                t.get("torch").and_then(|v| v.as_str()).unwrap_or("?")
+            );
+            for precision in ["f32", "bf16"] {
+                if let Some(x) = get(&format!("learner_{precision}")) {
+                    println!(
+                        "  learner {precision}: {x:.0} samples/s; ours = {:.2}x",
+                        learner_sps / x
+                    );
+                }
+                for (b, ours) in &inference_sps {
+                    if let Some(x) = get(&format!("inference{b}_{precision}")) {
+                        println!(
+                            "  inference batch {b} {precision}: {x:.0} samples/s; ours = {:.2}x",
+                            ours / x
+                        );
+                    }
+                }
+            }
+            if let Some(g) = get("matmul_f32_gflops") {
+                println!("  matmul 4096x512x512 f32: {g:.1} GFLOP/s");
+            }
+        }
+    }
 }
