@@ -7,7 +7,29 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Proposition, Sequence};
+use crate::rejections::RejectCounts;
+use crate::{ActionSpace, PredicateSpec, Proposition, Sequence};
+
+/// Largest magnitude accepted for any float in a batch: observations, actions, log-probabilities,
+/// values, rewards, episode returns and proposition parameters. Our environments give rewards in
+/// [−1, 1] and observations in [−1, 1] (grid cells up to 20), and values estimate discounted
+/// returns of such rewards (|v| ≤ 1/(1 − γ) = 1000 for γ = 0.999). 1e6 leaves room for other
+/// reward scales, yet every square (1e12) and every GAE sum over a message-sized batch stays far
+/// inside f32's 3.4e38, so no finite batch can overflow the update.
+pub const MAX_MAGNITUDE: f32 = 1e6;
+/// Longest reach-avoid sequence in a context (curriculum tasks have a handful of steps).
+pub const MAX_SEQUENCE_STEPS: usize = 64;
+/// Largest reach or avoid formula, in syntax-tree nodes.
+pub const MAX_FORMULA_SIZE: usize = 256;
+/// Most distinct propositions in a context (the paper's templates have at most 9); DeepLTL
+/// enumerates assignments over them, so this bounds its cost.
+pub const MAX_CONTEXT_PROPS: usize = 64;
+/// Most parameters of one proposition.
+pub const MAX_PARAMS: usize = 8;
+/// Longest predicate name, in bytes.
+pub const MAX_NAME: usize = 64;
+/// Largest curriculum state (JSON) a batch may carry.
+pub const MAX_CURRICULUM_BYTES: usize = 4 << 20;
 
 /// What the policy was conditioned on.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -74,24 +96,50 @@ pub struct TrajectoryBatch {
     /// Evaluation result, when the weights asked for one: mean success on the environment's
     /// reach-avoid templates.
     pub eval_success: Option<f64>,
+    /// Weights messages this actor refused since it started, per sender and reason. An actor
+    /// has no run directory; the learner files these in `learner-stats.json`.
+    pub weights_refused: RejectCounts,
 }
 
 impl TrajectoryBatch {
+    /// Transitions in the batch (`num_steps × num_envs`, saturating: [`Self::validate`] refuses
+    /// batches whose product overflows).
     pub fn len(&self) -> usize {
-        self.num_steps * self.num_envs
+        self.num_steps.saturating_mul(self.num_envs)
     }
 
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 
-    /// Checks that every array has the length the header promises and every context index is
-    /// in range: a batch from the wire is not trusted.
+    /// Checks everything that does not depend on the environment: every array has the length
+    /// the header promises (with checked arithmetic), every index is in range, every float is
+    /// finite and within [`MAX_MAGNITUDE`], the flags agree, contexts and episode statistics are
+    /// sane. A batch from the wire is not trusted; this never panics.
     pub fn validate(&self) -> Result<(), String> {
-        let n = self.len();
+        if self.num_envs == 0 || self.num_steps == 0 {
+            return Err(format!(
+                "empty batch: {} steps × {} environments",
+                self.num_steps, self.num_envs
+            ));
+        }
+        let n = self.num_steps.checked_mul(self.num_envs).ok_or_else(|| {
+            format!(
+                "num_steps {} × num_envs {} overflows",
+                self.num_steps, self.num_envs
+            )
+        })?;
+        let times = |w: usize, name: &str| {
+            n.checked_mul(w)
+                .ok_or_else(|| format!("{name}: {n} transitions × width {w} overflows"))
+        };
         let checks = [
-            ("obs", self.obs.len(), n * self.obs_len),
-            ("actions", self.actions.len(), n * self.action_width),
+            ("obs", self.obs.len(), times(self.obs_len, "obs")?),
+            (
+                "actions",
+                self.actions.len(),
+                times(self.action_width, "actions")?,
+            ),
             ("took_eps", self.took_eps.len(), n),
             ("eps_allowed", self.eps_allowed.len(), n),
             ("log_probs", self.log_probs.len(), n),
@@ -108,24 +156,259 @@ impl TrajectoryBatch {
                 return Err(format!("field {name} has {got} entries, expected {want}"));
             }
         }
-        if let Some(&c) = self
+        if self.obs_len == 0 || self.action_width == 0 {
+            return Err(format!(
+                "observation length {} and action width {} must be positive",
+                self.obs_len, self.action_width
+            ));
+        }
+        if let Some((i, &c)) = self
             .context_of
             .iter()
-            .find(|&&c| c as usize >= self.contexts.len())
+            .enumerate()
+            .find(|&(_, &c)| c as usize >= self.contexts.len())
         {
             return Err(format!(
-                "context index {c} out of range ({} contexts)",
+                "context_of[{i}] = {c} out of range ({} contexts)",
                 self.contexts.len()
             ));
         }
-        let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
-        if !finite(&self.obs)
-            || !finite(&self.rewards)
-            || !finite(&self.values)
-            || !finite(&self.log_probs)
+        if self.contexts.len() > n {
+            return Err(format!(
+                "{} contexts for {n} transitions",
+                self.contexts.len()
+            ));
+        }
+        if let Some(i) = (0..n).find(|&i| self.took_eps[i] && !self.eps_allowed[i]) {
+            return Err(format!("took_eps[{i}] without eps_allowed"));
+        }
+        if let Some(i) = (0..n).find(|&i| self.truncated[i] && !self.dones[i]) {
+            return Err(format!("truncated[{i}] without dones"));
+        }
+        for (name, v) in [
+            ("obs", &self.obs),
+            ("actions", &self.actions),
+            ("log_probs", &self.log_probs),
+            ("values", &self.values),
+            ("rewards", &self.rewards),
+            ("final_values", &self.final_values),
+            ("next_values", &self.next_values),
+        ] {
+            check_floats(name, v)?;
+        }
+        for (i, c) in self.contexts.iter().enumerate() {
+            check_context(c).map_err(|e| format!("contexts[{i}]: {e}"))?;
+        }
+        if self.episodes.len() > n {
+            return Err(format!(
+                "{} episodes ended in {n} transitions",
+                self.episodes.len()
+            ));
+        }
+        for (i, e) in self.episodes.iter().enumerate() {
+            if !e.ret.is_finite() || e.ret.abs() > MAX_MAGNITUDE {
+                return Err(format!("episodes[{i}].ret = {} is not a return", e.ret));
+            }
+            if e.length == 0 {
+                return Err(format!("episodes[{i}] has length 0"));
+            }
+        }
+        if let Some(c) = &self.curriculum
+            && c.len() > MAX_CURRICULUM_BYTES
         {
-            return Err("non-finite values in the batch".to_string());
+            return Err(format!(
+                "curriculum state of {} bytes (at most {MAX_CURRICULUM_BYTES})",
+                c.len()
+            ));
+        }
+        if let Some(e) = self.eval_success
+            && !(0.0..=1.0).contains(&e)
+        {
+            return Err(format!("eval_success = {e} is not a success rate"));
+        }
+        self.weights_refused
+            .check_bounds()
+            .map_err(|e| format!("weights_refused: {e}"))
+    }
+
+    /// [`Self::validate`], then everything the environment fixes: the observation length, the
+    /// action space (a discrete action is an index below `n`, or 0 or `n` for an ε-action),
+    /// episode lengths within the time limit, curriculum stages that exist, and propositions
+    /// that instantiate the environment's predicates with their arity.
+    pub fn validate_for(&self, limits: &BatchLimits) -> Result<(), String> {
+        self.validate()?;
+        if self.obs_len != limits.obs_len || self.action_width != limits.action.width() {
+            return Err(format!(
+                "shaped for another network: observations of {} and actions of {}, expected {} and {}",
+                self.obs_len,
+                self.action_width,
+                limits.obs_len,
+                limits.action.width()
+            ));
+        }
+        if let ActionSpace::Discrete { n } = limits.action {
+            let top = n as f32;
+            for (i, (&a, &eps)) in self.actions.iter().zip(&self.took_eps).enumerate() {
+                let ok = if eps {
+                    a == 0.0 || a == top
+                } else {
+                    a >= 0.0 && a < top && a.fract() == 0.0
+                };
+                if !ok {
+                    return Err(format!(
+                        "actions[{i}] = {a} is not an action index in 0..{n}{}",
+                        if eps { " (nor ε)" } else { "" }
+                    ));
+                }
+            }
+        }
+        if self.stage >= limits.num_stages {
+            return Err(format!(
+                "curriculum stage {} of {} stages",
+                self.stage, limits.num_stages
+            ));
+        }
+        for (i, e) in self.episodes.iter().enumerate() {
+            if e.length > limits.max_episode_length {
+                return Err(format!(
+                    "episodes[{i}] has length {}, the time limit is {}",
+                    e.length, limits.max_episode_length
+                ));
+            }
+            if e.stage >= limits.num_stages {
+                return Err(format!(
+                    "episodes[{i}] from curriculum stage {} of {} stages",
+                    e.stage, limits.num_stages
+                ));
+            }
+        }
+        if !limits.predicates.is_empty() {
+            for (i, c) in self.contexts.iter().enumerate() {
+                let mut bad: Option<String> = None;
+                let mut check = |p: &Proposition| {
+                    if bad.is_none()
+                        && !limits
+                            .predicates
+                            .iter()
+                            .any(|s| s.name == p.name && s.arity == p.params.len())
+                    {
+                        bad = Some(format!(
+                            "{}/{}",
+                            crate::rejections::label(&p.name),
+                            p.params.len()
+                        ));
+                    }
+                };
+                c.props.iter().for_each(&mut check);
+                for step in &c.sequence.steps {
+                    step.reach.for_each_prop(&mut check);
+                    step.avoid.for_each_prop(&mut check);
+                }
+                if let Some(p) = bad {
+                    return Err(format!(
+                        "contexts[{i}]: {p} is not a predicate of the environment"
+                    ));
+                }
+            }
         }
         Ok(())
     }
+}
+
+/// What a batch must fit beyond its own consistency: the receiving learner's environment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BatchLimits {
+    pub obs_len: usize,
+    pub action: ActionSpace,
+    /// The environment's predicates (empty: any proposition).
+    pub predicates: Vec<PredicateSpec>,
+    /// The actors' episode time limit.
+    pub max_episode_length: u32,
+    /// Curriculum stages; stage indices are below.
+    pub num_stages: u32,
+}
+
+/// Every value finite and within [`MAX_MAGNITUDE`]; the first offender named.
+fn check_floats(name: &str, v: &[f32]) -> Result<(), String> {
+    match v
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !x.is_finite() || x.abs() > MAX_MAGNITUDE)
+    {
+        Some((i, x)) if x.is_finite() => Err(format!(
+            "{name}[{i}] = {x:e} exceeds the magnitude bound {MAX_MAGNITUDE:e}"
+        )),
+        Some((i, x)) => Err(format!("{name}[{i}] = {x} is not finite")),
+        None => Ok(()),
+    }
+}
+
+fn check_proposition(p: &Proposition) -> Result<(), String> {
+    if p.name.is_empty() || p.name.len() > MAX_NAME {
+        return Err(format!("proposition name of {} bytes", p.name.len()));
+    }
+    if p.params.len() > MAX_PARAMS {
+        return Err(format!(
+            "{} has {} parameters",
+            crate::rejections::label(&p.name),
+            p.params.len()
+        ));
+    }
+    if let Some(v) = p
+        .params
+        .iter()
+        .find(|v| !v.is_finite() || v.abs() > f64::from(MAX_MAGNITUDE))
+    {
+        return Err(format!(
+            "{} has parameter {v}",
+            crate::rejections::label(&p.name)
+        ));
+    }
+    Ok(())
+}
+
+/// A context the networks can encode at a bounded cost.
+fn check_context(c: &Context) -> Result<(), String> {
+    if c.sequence.len() > MAX_SEQUENCE_STEPS {
+        return Err(format!(
+            "sequence of {} steps (at most {MAX_SEQUENCE_STEPS})",
+            c.sequence.len()
+        ));
+    }
+    if c.props.len() > MAX_CONTEXT_PROPS {
+        return Err(format!(
+            "{} propositions (at most {MAX_CONTEXT_PROPS})",
+            c.props.len()
+        ));
+    }
+    c.props.iter().try_for_each(check_proposition)?;
+    let mut distinct: Vec<&Proposition> = Vec::new();
+    for (k, step) in c.sequence.steps.iter().enumerate() {
+        for f in [&step.reach, &step.avoid] {
+            if f.size() > MAX_FORMULA_SIZE {
+                return Err(format!(
+                    "step {k}: formula of {} nodes (at most {MAX_FORMULA_SIZE})",
+                    f.size()
+                ));
+            }
+            let mut err = None;
+            f.for_each_prop(&mut |p| {
+                if err.is_none() {
+                    err = check_proposition(p).err();
+                    if !distinct.contains(&p) {
+                        distinct.push(p);
+                    }
+                }
+            });
+            if let Some(e) = err {
+                return Err(format!("step {k}: {e}"));
+            }
+            if distinct.len() > MAX_CONTEXT_PROPS {
+                return Err(format!(
+                    "sequence over more than {MAX_CONTEXT_PROPS} propositions"
+                ));
+            }
+        }
+    }
+    Ok(())
 }

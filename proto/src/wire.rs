@@ -3,7 +3,10 @@
 //! Every binary message is `MAGIC · protocol version (u16, little endian) · bincode(Message)`.
 //! A receiver checks magic and version before decoding, so a message from another protocol
 //! version is rejected with a clear error (and the receiver counts it) instead of being decoded
-//! into garbage. Batches are validated after decoding ([`TrajectoryBatch::validate`]).
+//! into garbage. Batches are validated after decoding ([`TrajectoryBatch::validate`]: lengths
+//! with checked arithmetic, indices, finiteness and magnitude of every float); receivers check
+//! what depends on their environment ([`TrajectoryBatch::validate_for`]). Decoding never panics,
+//! whatever the bytes (`tests/wire_fuzz.rs` mutates valid messages to keep it so).
 //!
 //! The automaton service also answers JSON, for clients in any language; that schema is
 //! [`crate::automaton`], and the query is [`AutomatonRequest`].
@@ -13,8 +16,8 @@ use serde::{Deserialize, Serialize};
 use crate::automaton::{LdbaJson, SequencesJson};
 use crate::{Constraint, TrajectoryBatch};
 
-/// Bumped whenever a message changes shape.
-pub const PROTOCOL_VERSION: u16 = 1;
+/// Bumped whenever a message changes shape (2: batches report the weights their actor refused).
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// First bytes of every binary message.
 pub const MAGIC: [u8; 4] = *b"PLTL";
@@ -99,6 +102,18 @@ pub enum WireError {
     Decode(String),
     #[error("invalid message: {0}")]
     Invalid(String),
+}
+
+impl WireError {
+    /// The refusal's reason, as counted per sender: `wrong_version`, `invalid` (decoded but
+    /// failing validation) or `malformed`.
+    pub fn reason(&self) -> &'static str {
+        match self {
+            WireError::Version { .. } => "wrong_version",
+            WireError::Invalid(_) => "invalid",
+            _ => "malformed",
+        }
+    }
 }
 
 fn config() -> bincode::config::Configuration<
