@@ -4,7 +4,7 @@
 use actor::propsets::{checkerboard, rgb_train_grid, train_rads};
 use actor::{AnyEnv, Env, EnvKind};
 use policy::{Method, NetConfig, Sizes};
-use proto::{PredicateSpec, Proposition};
+use proto::Proposition;
 
 /// The training propositions of an environment, the vocabulary of token-based methods.
 /// XYZEnv and XYXYEnv train on continuous parameters, so they have none.
@@ -63,14 +63,7 @@ pub fn net_config(env: EnvKind, method: Method, paper_networks: bool) -> NetConf
         method,
         obs: probe.obs_shape(),
         action: probe.action_space(),
-        predicates: env
-            .predicates()
-            .iter()
-            .map(|&(name, arity)| match env.parameter_domain(name) {
-                Some((lo, hi)) => PredicateSpec::on(name, arity, lo, hi),
-                None => PredicateSpec::new(name, arity),
-            })
-            .collect(),
+        predicates: env.predicate_specs(),
         vocab: if method.uses_position_tokens() || method == Method::Plato {
             Vec::new()
         } else {

@@ -172,6 +172,56 @@ impl Sizes {
     }
 }
 
+/// Widest layer a network configuration may ask for. An actor builds the network that a weights
+/// message describes, so this bounds what a forged one can make it allocate (the paper's layers
+/// are at most 512 wide).
+pub const MAX_WIDTH: usize = 2048;
+/// Most layers in one of the configuration's layer lists (the paper's have at most 4).
+pub const MAX_LAYERS: usize = 6;
+/// Largest token vocabulary (RGBZoneEnv's training grid has 1331 propositions).
+pub const MAX_VOCAB: usize = 1 << 16;
+/// Most propositions per task for position tokens (the templates have at most 9).
+pub const MAX_PROPS: usize = 256;
+/// Most propositions DeepLTL takes as true at once: it enumerates every such assignment.
+pub const MAX_TRUE: usize = 3;
+
+impl Sizes {
+    /// Every size positive and at most [`MAX_WIDTH`], every list at most [`MAX_LAYERS`] long.
+    pub fn check_bounds(&self) -> Result<(), String> {
+        let scalars = [
+            ("predicate_token", self.predicate_token),
+            ("param_embedding", self.param_embedding),
+            ("proposition", self.proposition),
+            ("gcn_out", self.gcn_out),
+            ("gru", self.gru),
+            ("lidar_proprio", self.lidar_proprio),
+            ("lidar_out", self.lidar_out),
+            ("film_hidden", self.film_hidden),
+        ];
+        for (name, v) in scalars {
+            if v == 0 || v > MAX_WIDTH {
+                return Err(format!("{name} = {v} is not in 1..={MAX_WIDTH}"));
+            }
+        }
+        let lists = [
+            ("gcn_hidden", &self.gcn_hidden),
+            ("rho", &self.rho),
+            ("obs_mlp", &self.obs_mlp),
+            ("lidar_channels", &self.lidar_channels),
+            ("grid_channels", &self.grid_channels),
+            ("actor_critic", &self.actor_critic),
+        ];
+        for (name, v) in lists {
+            if v.len() > MAX_LAYERS || v.iter().any(|&w| w == 0 || w > MAX_WIDTH) {
+                return Err(format!(
+                    "{name} = {v:?}: at most {MAX_LAYERS} layers of 1..={MAX_WIDTH}"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Everything that shapes a policy network.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NetConfig {
@@ -191,6 +241,62 @@ pub struct NetConfig {
 }
 
 impl NetConfig {
+    /// Whether this network can act in an environment of these spaces and predicates, at a
+    /// bounded size. Actors check the configuration weights arrive with before building it.
+    /// A predicate's domain may be absent (networks saved before domains existed) but not
+    /// different.
+    pub fn check_fits(
+        &self,
+        obs: ObsSpace,
+        action: ActionSpace,
+        predicates: &[PredicateSpec],
+    ) -> Result<(), String> {
+        if self.obs != obs {
+            return Err(format!(
+                "network for observations {:?}, the environment has {obs:?}",
+                self.obs
+            ));
+        }
+        if self.action != action {
+            return Err(format!(
+                "network for actions {:?}, the environment has {action:?}",
+                self.action
+            ));
+        }
+        let same = self.predicates.len() == predicates.len()
+            && self.predicates.iter().zip(predicates).all(|(a, b)| {
+                a.name == b.name
+                    && a.arity == b.arity
+                    && (a.ranges.is_empty() || a.ranges == b.ranges)
+            });
+        if !same {
+            let names = |ps: &[PredicateSpec]| {
+                ps.iter()
+                    .map(|p| format!("{}/{}", proto::rejections::label(&p.name), p.arity))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            return Err(format!(
+                "network for predicates [{}], the environment has [{}]",
+                names(&self.predicates),
+                names(predicates)
+            ));
+        }
+        if self.vocab.len() > MAX_VOCAB
+            || self.max_props == 0
+            || self.max_props > MAX_PROPS
+            || self.max_true > MAX_TRUE
+        {
+            return Err(format!(
+                "vocabulary of {} (at most {MAX_VOCAB}), {} propositions per task (1..={MAX_PROPS}), {} true at once (at most {MAX_TRUE})",
+                self.vocab.len(),
+                self.max_props,
+                self.max_true
+            ));
+        }
+        self.sizes.check_bounds()
+    }
+
     /// Width of one proposition's parameter slot: the largest arity.
     pub fn param_width(&self) -> usize {
         self.predicates.iter().map(|p| p.arity).max().unwrap_or(0)

@@ -66,6 +66,8 @@ pub enum WeightsError {
     Format(String),
     #[error("weights do not fit the network: {0}")]
     Mismatch(String),
+    #[error("weights hold non-finite values: tensor {0}")]
+    NonFinite(String),
 }
 
 /// Serialises weights with their version and the network configuration.
@@ -106,12 +108,48 @@ pub fn read_header(bytes: &[u8]) -> Result<(u64, NetConfig), WeightsError> {
     Ok((version, config))
 }
 
-/// Loads weights into `model` (all parameters must be present and shaped alike); returns the
-/// version.
+/// Checks that every floating-point tensor holds finite values only; names the first that
+/// does not.
+pub fn check_finite(bytes: &[u8]) -> Result<(), WeightsError> {
+    use safetensors::Dtype;
+    let st = safetensors::SafeTensors::deserialize(bytes)
+        .map_err(|e| WeightsError::Format(e.to_string()))?;
+    for (name, view) in st.iter() {
+        let data = view.data();
+        let finite = match view.dtype() {
+            Dtype::F32 => data
+                .chunks_exact(4)
+                .all(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]).is_finite()),
+            Dtype::F64 => data.chunks_exact(8).all(|c| {
+                let mut b = [0u8; 8];
+                b.copy_from_slice(c);
+                f64::from_le_bytes(b).is_finite()
+            }),
+            // Half precision: exponent bits all ones is inf or NaN.
+            Dtype::F16 => data
+                .chunks_exact(2)
+                .all(|c| u16::from_le_bytes([c[0], c[1]]) & 0x7c00 != 0x7c00),
+            Dtype::BF16 => data
+                .chunks_exact(2)
+                .all(|c| u16::from_le_bytes([c[0], c[1]]) & 0x7f80 != 0x7f80),
+            _ => true,
+        };
+        if !finite {
+            return Err(WeightsError::NonFinite(proto::rejections::label(name)));
+        }
+    }
+    Ok(())
+}
+
+/// Loads weights into `model` (all parameters must be present, shaped alike and finite);
+/// returns the version. On any error `model` is left as it was.
 pub fn load(model: &mut ActorCritic, bytes: &[u8]) -> Result<u64, WeightsError> {
     let (version, _) = read_header(bytes)?;
+    check_finite(bytes)?;
+    // Into a copy (tensors are shared until written), so a failure halfway leaves no mix.
+    let mut candidate = model.clone();
     let mut store = SafetensorsStore::from_bytes(Some(bytes.to_vec()));
-    let result = model
+    let result = candidate
         .load_from(&mut store)
         .map_err(|e| WeightsError::Mismatch(e.to_string()))?;
     if !result.missing.is_empty() {
@@ -120,6 +158,7 @@ pub fn load(model: &mut ActorCritic, bytes: &[u8]) -> Result<u64, WeightsError> 
             result.missing
         )));
     }
+    *model = candidate;
     Ok(version)
 }
 
@@ -163,5 +202,54 @@ mod tests {
         };
         let mut c = build(&other, &device);
         assert!(load(&mut c, &bytes).is_err());
+    }
+
+    #[test]
+    fn non_finite_or_misfit_weights_leave_the_network_as_it_was() {
+        let device = Device::flex();
+        let config = NetConfig {
+            method: Method::Plato,
+            obs: ObsSpace::Vector { dim: 3 },
+            action: ActionSpace::Continuous { dim: 3 },
+            predicates: vec![PredicateSpec::on("pos", 3, -1.0, 1.0)],
+            vocab: vec![],
+            max_props: 4,
+            max_true: 1,
+            sizes: Sizes::tiny(),
+        };
+        let a = build(&config, &device);
+        let mut nan = to_bytes(&a, &config, 5).unwrap();
+        assert!(check_finite(&nan).is_ok());
+        // The data region ends the file; every parameter is f32.
+        let end = nan.len();
+        nan[end - 4..].copy_from_slice(&f32::NAN.to_le_bytes());
+        let mut b = build(&config, &device);
+        let before = to_vec(b.head.weight.val());
+        assert!(matches!(
+            load(&mut b, &nan),
+            Err(WeightsError::NonFinite(_))
+        ));
+        assert_eq!(to_vec(b.head.weight.val()), before);
+        // Networks are checked against the environment before they are built.
+        let (_, net) = read_header(&nan).unwrap();
+        let preds = [PredicateSpec::on("pos", 3, -1.0, 1.0)];
+        let cont = ActionSpace::Continuous { dim: 3 };
+        assert!(net.check_fits(config.obs, cont, &preds).is_ok());
+        assert!(
+            net.check_fits(ObsSpace::Vector { dim: 4 }, cont, &preds)
+                .is_err()
+        );
+        let grid = ActionSpace::Discrete { n: 5 };
+        assert!(net.check_fits(config.obs, grid, &preds).is_err());
+        assert!(
+            net.check_fits(config.obs, cont, &[PredicateSpec::new("loc", 2)])
+                .is_err()
+        );
+        let mut huge = net.clone();
+        huge.sizes.obs_mlp = vec![1 << 20; 2];
+        assert!(huge.check_fits(config.obs, cont, &preds).is_err());
+        huge.sizes = Sizes::tiny();
+        huge.max_true = 40;
+        assert!(huge.check_fits(config.obs, cont, &preds).is_err());
     }
 }

@@ -313,6 +313,48 @@ pub struct CurriculumState {
     pub changes: Vec<StageChange>,
 }
 
+impl CurriculumState {
+    /// Whether this state can belong to a curriculum of `config` (a state from the wire is
+    /// not trusted: the learner stores it in checkpoints and hands it back to actors).
+    pub fn check(&self, config: &CurriculumConfig) -> Result<(), String> {
+        if self.stage >= config.stages.len() {
+            return Err(format!(
+                "curriculum stage {} of {} stages",
+                self.stage,
+                config.stages.len()
+            ));
+        }
+        if self.window.len() > config.window {
+            return Err(format!(
+                "curriculum window of {} episodes (at most {})",
+                self.window.len(),
+                config.window
+            ));
+        }
+        if self.window.iter().any(|o| !o.ret.is_finite()) {
+            return Err("non-finite return in the curriculum window".into());
+        }
+        if self.stage_episodes > self.episodes {
+            return Err(format!(
+                "{} episodes in the stage but {} in all",
+                self.stage_episodes, self.episodes
+            ));
+        }
+        let stages = config.stages.len();
+        if let Some(c) = self
+            .changes
+            .iter()
+            .find(|c| c.from >= stages || c.to >= stages || !c.metric.is_finite())
+        {
+            return Err(format!(
+                "curriculum change {} → {} (metric {}) is not between its {stages} stages",
+                c.from, c.to, c.metric
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A curriculum: configuration plus progress.
 #[derive(Clone, Debug)]
 pub struct Curriculum {

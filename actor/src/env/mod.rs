@@ -92,6 +92,17 @@ impl EnvKind {
         }
     }
 
+    /// The predicates as networks are configured for them: each with its parameter domain.
+    pub fn predicate_specs(self) -> Vec<proto::PredicateSpec> {
+        self.predicates()
+            .iter()
+            .map(|&(name, arity)| match self.parameter_domain(name) {
+                Some((lo, hi)) => proto::PredicateSpec::on(name, arity, lo, hi),
+                None => proto::PredicateSpec::new(name, arity),
+            })
+            .collect()
+    }
+
     /// Episode length cap: 1000 steps for the continuous environments, 300 for FalloutWorld
     /// (the paper's Table 4, "Maximum episode length").
     pub fn max_steps(self) -> usize {
