@@ -8,16 +8,20 @@
 //!
 //! It survives restarts of the learner: while no weights arrive it retries with backoff and
 //! logs what it waits for; a restarted learner is recognised by its instance id, and its
-//! reseed instruction restarts the episodes from the checkpoint's curriculum state. Weights
-//! from another protocol version are rejected, logged and counted.
+//! reseed instruction restarts the episodes from the checkpoint's curriculum state. Weights that
+//! do not decode, claim an unconfirmed learner instance, or do not fit this environment's
+//! network (spaces, predicates, sizes, finite values) are refused, logged with their claimed
+//! sender and counted; the actor acts on with the weights it has and never exits over them.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use policy::inference::InferencePolicy;
 use policy::weights::read_header;
 use proto::wire::{self, Message, Weights};
+use proto::{ActionSpace, ObsSpace, PredicateSpec, RejectCounts};
 use transport::zenoh::Wait;
-use transport::{Backoff, Counters, Keys, Reliable, zenoh};
+use transport::{Backoff, Keys, Reliable, zenoh};
 
 use automaton_service::Ldba;
 use automaton_service::client::{AutomatonClient, ClientError};
@@ -26,7 +30,7 @@ use proto::wire::AutomatonRequest;
 
 use crate::collector::Collector;
 use crate::curriculum::{Curriculum, CurriculumConfig, CurriculumState};
-use crate::env::EnvConfig;
+use crate::env::{AnyEnv, Env, EnvConfig};
 use crate::evaluate::{Candidate, SequenceSource};
 use crate::tasks::Instance;
 
@@ -145,34 +149,89 @@ impl SequenceSource for RemoteSequences {
     }
 }
 
-/// Receives weights: the stream, or the learner's latest on request.
+/// The sender a weights message claims: its learner instance. zenoh does not say who
+/// published, so this is what a refusal is filed under.
+fn claimed_sender(w: &Weights) -> String {
+    format!("learner {:016x}", w.instance)
+}
+
+/// Whether `w` is other weights than the `(instance, version)` in use.
+fn differs(w: &Weights, current: Option<(u64, u64)>) -> bool {
+    current != Some((w.instance, w.version))
+}
+
+/// Receives weights: the stream, or the learner's latest on request. Anyone can publish on the
+/// weights key, so a message from a learner instance the actor does not know is only a hint:
+/// the actor asks `P/weights/latest` (the learner's queryable) and takes its answer instead.
+/// A forged instance is thus never adopted, and a forged newer version of the real instance is
+/// outlived, since the learner's answer is taken whenever it differs from what is in use.
 struct WeightsInbox {
     sub: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
     latest_key: String,
-    counters: Counters,
+    /// Refused weights messages per claimed sender and reason, reported with every batch.
+    refused: std::cell::RefCell<RejectCounts>,
 }
 
 impl WeightsInbox {
+    fn refuse(&self, sender: &str, reason: &str, detail: &dyn std::fmt::Display) {
+        transport::log_refusal("weights message", sender, reason, detail);
+        self.refused.borrow_mut().add(sender, reason);
+    }
+
     fn decode(&self, bytes: &[u8]) -> Option<Weights> {
         match wire::decode(bytes) {
             Ok(Message::Weights(w)) => Some(w),
             Ok(other) => {
-                tracing::warn!("ignored a {} message on the weights key", other.kind());
+                self.refuse(
+                    "unknown",
+                    "wrong_kind",
+                    &format!("a {} message on the weights key", other.kind()),
+                );
                 None
             }
             Err(e) => {
-                self.counters.reject("weights message", &e);
+                self.refuse("unknown", e.reason(), &e);
                 None
             }
         }
     }
 
-    /// The newest weights that arrived on the stream, if any.
-    fn drain(&self) -> Option<Weights> {
-        let mut newest = None;
+    /// What a streamed message leads to: itself when it is a newer version of the learner in
+    /// use, else (a learner instance not known yet) the learner's own latest weights.
+    fn candidate(
+        &self,
+        session: &zenoh::Session,
+        w: Weights,
+        current: Option<(u64, u64)>,
+    ) -> Option<Weights> {
+        match current {
+            Some((instance, version)) if w.instance == instance => {
+                (w.version > version).then_some(w)
+            }
+            _ => {
+                let latest = self.ask(session);
+                if latest.as_ref().is_none_or(|l| l.instance != w.instance) {
+                    self.refuse(
+                        &claimed_sender(&w),
+                        "unconfirmed",
+                        &"a learner instance that P/weights/latest does not confirm",
+                    );
+                }
+                latest.filter(|l| differs(l, current))
+            }
+        }
+    }
+
+    /// The newest weights worth taking from what is queued on the stream, if any.
+    fn drain(&self, session: &zenoh::Session, current: Option<(u64, u64)>) -> Option<Weights> {
+        let mut newest: Option<Weights> = None;
         while let Ok(Some(sample)) = self.sub.try_recv() {
-            if let Some(w) = self.decode(&sample.payload().to_bytes()) {
-                newest = Some(w);
+            let Some(w) = self.decode(&sample.payload().to_bytes()) else {
+                continue;
+            };
+            let base = newest.as_ref().map(|n| (n.instance, n.version)).or(current);
+            if let Some(c) = self.candidate(session, w, base) {
+                newest = Some(c);
             }
         }
         newest
@@ -195,14 +254,14 @@ impl WeightsInbox {
         None
     }
 
-    /// Waits until weights that `accept` takes arrive, retrying with backoff and saying what
-    /// it waits for. `None` when stopped.
+    /// Waits until weights other than `current` arrive (see [`WeightsInbox::candidate`]),
+    /// retrying with backoff and saying what it waits for. `None` when stopped.
     fn wait(
         &self,
         session: &zenoh::Session,
         stop: &AtomicBool,
         actor: u32,
-        mut accept: impl FnMut(&Weights) -> bool,
+        current: Option<(u64, u64)>,
     ) -> Option<Weights> {
         let mut backoff = Backoff::new(Duration::from_secs(5));
         let started = Instant::now();
@@ -215,12 +274,12 @@ impl WeightsInbox {
             while Instant::now() < deadline {
                 match self.sub.recv_timeout(Duration::from_millis(100)) {
                     Ok(Some(sample)) => {
-                        if let Some(w) = self.decode(&sample.payload().to_bytes()) {
-                            // Prefer anything newer already queued.
-                            let w = self.drain().filter(|n| accept(n)).unwrap_or(w);
-                            if accept(&w) {
-                                return Some(w);
-                            }
+                        // In order: each candidate is checked in turn, so one that is refused
+                        // still leaves those queued behind it.
+                        if let Some(w) = self.decode(&sample.payload().to_bytes())
+                            && let Some(w) = self.candidate(session, w, current)
+                        {
+                            return Some(w);
                         }
                     }
                     Ok(None) => {}
@@ -230,7 +289,7 @@ impl WeightsInbox {
                     return None;
                 }
             }
-            if let Some(w) = self.ask(session).filter(|w| accept(w)) {
+            if let Some(w) = self.ask(session).filter(|w| differs(w, current)) {
                 return Some(w);
             }
             if last_log.elapsed() > Duration::from_secs(5) {
@@ -247,7 +306,85 @@ impl WeightsInbox {
     }
 }
 
-/// Runs an actor on `session` until `stop` is set.
+/// An actor's acting state: its collector, the weights in use and the last reseed applied.
+struct Acting<'a> {
+    cfg: &'a ActorConfig,
+    /// What weights must fit: the environment's spaces and predicates.
+    obs: ObsSpace,
+    action: ActionSpace,
+    predicates: Vec<PredicateSpec>,
+    collector: Option<Collector>,
+    /// (learner instance, version) of the weights in use.
+    current: Option<(u64, u64)>,
+    epoch: Option<(u64, u64)>,
+}
+
+impl Acting<'_> {
+    /// Takes weights: checks them completely first (header, version, network against the
+    /// environment, finite values, every tensor loads), so refused weights change nothing and
+    /// the actor acts on with those it has. Returns whether they ask for an evaluation.
+    fn apply(&mut self, w: Weights) -> Result<bool, String> {
+        let cfg = self.cfg;
+        let (version, net) = read_header(&w.safetensors).map_err(|e| e.to_string())?;
+        if version != w.version {
+            return Err(format!(
+                "the message says version {}, its weights say {version}",
+                w.version
+            ));
+        }
+        net.check_fits(self.obs, self.action, &self.predicates)?;
+        let same_net = self.collector.as_ref().is_some_and(|c| c.net() == &net);
+        if !same_net && self.current.is_some_and(|(i, _)| i == w.instance) {
+            // One learner process trains one network.
+            return Err("a different network from the learner instance in use".into());
+        }
+        // Prove that the weights load: into the running policy (a failed load leaves it as it
+        // was), or into a network of the new configuration.
+        match self.collector.as_mut() {
+            Some(c) if same_net => c.load_weights(&w.safetensors).map(|_| ()),
+            _ => InferencePolicy::new(net.clone(), 0)
+                .load(&w.safetensors)
+                .map(|_| ()),
+        }
+        .map_err(|e| e.to_string())?;
+        let reseed = w
+            .reseed
+            .as_ref()
+            .filter(|r| self.epoch != Some((w.instance, r.epoch)));
+        if self.collector.is_none() || reseed.is_some() || !same_net {
+            let e = reseed.map_or(0, |r| r.epoch);
+            let state = reseed.and_then(|r| {
+                r.curricula
+                    .iter()
+                    .find(|(a, _)| *a == cfg.id)
+                    .map(|(_, s)| s.as_str())
+            });
+            let seed = episode_seed(cfg.seed, e, cfg.id);
+            let curriculum = match (state, self.collector.take()) {
+                (None, Some(old)) => old.curriculum().clone(),
+                (s, _) => curriculum_from(
+                    &cfg.curriculum,
+                    s,
+                    cfg.seed.wrapping_add(1000 + u64::from(cfg.id)),
+                ),
+            };
+            let mut c = Collector::new(&cfg.env, curriculum, net, cfg.num_envs, seed, cfg.id);
+            // The same bytes loaded into the same configuration above.
+            c.load_weights(&w.safetensors)
+                .map_err(|e| format!("loading weights v{}: {e}", w.version))?;
+            self.collector = Some(c);
+            if let Some(r) = reseed {
+                self.epoch = Some((w.instance, r.epoch));
+                tracing::info!(actor = cfg.id, epoch = r.epoch, "episodes restarted");
+            }
+        }
+        self.current = Some((w.instance, w.version));
+        Ok(w.evaluate)
+    }
+}
+
+/// Runs an actor on `session` until `stop` is set. Weights that fail their checks are refused,
+/// logged and counted (and reported to the learner with the next batch); they never end it.
 pub fn run_actor(
     session: &zenoh::Session,
     keys: &Keys,
@@ -266,80 +403,48 @@ pub fn run_actor(
     let inbox = WeightsInbox {
         sub,
         latest_key: keys.weights_latest(),
-        counters: Counters::default(),
+        refused: Default::default(),
     };
     let publisher = Reliable::declare(session, keys.trajectories(cfg.id))
         .map_err(|e| format!("declaring the trajectory publisher: {e}"))?;
     let mut stats = ActorStats::default();
     let mut remote = RemoteSequences::new(session, keys);
-    let mut collector: Option<Collector> = None;
-    // (learner instance, version) of the weights in use, and the last reseed applied.
-    let mut current: Option<(u64, u64)> = None;
-    let mut epoch: Option<(u64, u64)> = None;
+    let probe = AnyEnv::by_kind(cfg.env.kind);
+    let mut acting = Acting {
+        cfg,
+        obs: probe.obs_shape(),
+        action: probe.action_space(),
+        predicates: cfg.env.kind.predicate_specs(),
+        collector: None,
+        current: None,
+        epoch: None,
+    };
     let eval_env = cfg.env.clone();
-
-    let apply = |w: Weights,
-                 collector: &mut Option<Collector>,
-                 current: &mut Option<(u64, u64)>,
-                 epoch: &mut Option<(u64, u64)>|
-     -> Result<bool, String> {
-        let reseed = w
-            .reseed
-            .as_ref()
-            .filter(|r| *epoch != Some((w.instance, r.epoch)));
-        let (_, net) =
-            read_header(&w.safetensors).map_err(|e| format!("weights v{}: {e}", w.version))?;
-        let shape_changed = collector.as_ref().is_some_and(|c| c.net() != &net);
-        if collector.is_none() || reseed.is_some() || shape_changed {
-            let e = reseed.map_or(0, |r| r.epoch);
-            let state = reseed.and_then(|r| {
-                r.curricula
-                    .iter()
-                    .find(|(a, _)| *a == cfg.id)
-                    .map(|(_, s)| s.as_str())
-            });
-            let seed = episode_seed(cfg.seed, e, cfg.id);
-            let curriculum = match (state, collector.take()) {
-                (None, Some(old)) => old.curriculum().clone(),
-                (s, _) => curriculum_from(
-                    &cfg.curriculum,
-                    s,
-                    cfg.seed.wrapping_add(1000 + u64::from(cfg.id)),
-                ),
-            };
-            *collector = Some(Collector::new(
-                &cfg.env,
-                curriculum,
-                net,
-                cfg.num_envs,
-                seed,
-                cfg.id,
-            ));
-            if let Some(r) = reseed {
-                *epoch = Some((w.instance, r.epoch));
-                tracing::info!(actor = cfg.id, epoch = r.epoch, "episodes restarted");
+    // Waits for weights that apply; `None` when stopped.
+    let next = |acting: &mut Acting<'_>| -> Option<bool> {
+        loop {
+            let w = inbox.wait(session, stop, cfg.id, acting.current)?;
+            let sender = claimed_sender(&w);
+            match acting.apply(w) {
+                Ok(evaluate) => return Some(evaluate),
+                Err(e) => inbox.refuse(&sender, "invalid", &e),
             }
         }
-        if let Some(c) = collector.as_mut() {
-            c.load_weights(&w.safetensors)
-                .map_err(|e| format!("loading weights v{}: {e}", w.version))?;
-        }
-        *current = Some((w.instance, w.version));
-        Ok(w.evaluate)
     };
 
     // Startup: the latest weights.
-    let Some(w) = inbox.wait(session, stop, cfg.id, |_| true) else {
+    let Some(mut evaluate) = next(&mut acting) else {
         return Ok(stats);
     };
-    let mut evaluate = apply(w, &mut collector, &mut current, &mut epoch)?;
     tracing::info!(
         actor = cfg.id,
-        version = current.map_or(0, |c| c.1),
+        version = acting.current.map_or(0, |c| c.1),
         "actor running"
     );
     while !stop.load(Ordering::Relaxed) {
-        let Some(c) = collector.as_mut() else { break };
+        let Some(c) = acting.collector.as_mut() else {
+            break;
+        };
         let mut batch = c.collect(cfg.num_steps);
         if evaluate && cfg.eval_episodes > 0 {
             batch.eval_success = crate::evaluate::reach_avoid_success(
@@ -350,6 +455,7 @@ pub fn run_actor(
                 cfg.seed ^ batch.policy_version,
             );
         }
+        batch.weights_refused = inbox.refused.borrow().clone();
         stats.batches += 1;
         stats.steps += batch.len() as u64;
         let version = batch.policy_version;
@@ -357,23 +463,24 @@ pub fn run_actor(
             .put(wire::encode(&Message::Trajectory(Box::new(batch))))
             .map_err(|e| format!("publishing a batch: {e}"))?;
         tracing::debug!(actor = cfg.id, version, "batch published");
-        let next = if cfg.sync {
-            let cur = current;
-            inbox.wait(session, stop, cfg.id, |w| match cur {
-                Some((inst, v)) => w.instance != inst || w.version > v,
-                None => true,
-            })
+        evaluate = if cfg.sync {
+            match next(&mut acting) {
+                Some(e) => e,
+                None => break,
+            }
         } else {
-            inbox
-                .drain()
-                .filter(|w| Some((w.instance, w.version)) != current)
+            match inbox.drain(session, acting.current) {
+                Some(w) => {
+                    let sender = claimed_sender(&w);
+                    acting.apply(w).unwrap_or_else(|e| {
+                        inbox.refuse(&sender, "invalid", &e);
+                        false
+                    })
+                }
+                None => false,
+            }
         };
-        if let Some(w) = next {
-            evaluate = apply(w, &mut collector, &mut current, &mut epoch)?;
-        } else {
-            evaluate = false;
-        }
     }
-    stats.rejected = inbox.counters.snapshot().1 + inbox.counters.snapshot().2;
+    stats.rejected = inbox.refused.borrow().total();
     Ok(stats)
 }

@@ -163,6 +163,25 @@ impl Counters {
     }
 }
 
+/// Longest detail a refusal log line carries: a reason, never the payload.
+const MAX_DETAIL: usize = 240;
+
+/// Logs a refused message with its sender and reason. The detail is cut short, so a message
+/// whose error quotes its content cannot flood the log.
+pub fn log_refusal(what: &str, sender: &str, reason: &str, detail: &dyn std::fmt::Display) {
+    let mut d = detail.to_string();
+    if let Some((i, _)) = d.char_indices().nth(MAX_DETAIL) {
+        d.truncate(i);
+        d.push('…');
+    }
+    tracing::warn!(
+        sender = %proto::rejections::label(sender),
+        reason,
+        "rejected a {what} from {}: {d}",
+        proto::rejections::label(sender)
+    );
+}
+
 /// Exponential backoff for reconnect loops: 100 ms doubling to `max`.
 pub struct Backoff {
     next: Duration,
