@@ -37,6 +37,9 @@ pub struct UpdateStats {
     pub grad_norm: f32,
     pub explained_variance: f32,
     pub seconds: f32,
+    /// Minibatch steps not taken because their loss, statistics or gradients were not finite
+    /// (validated batches never cause one; this is the last line of defence for the weights).
+    pub skipped: usize,
 }
 
 /// The learner's PPO state: network, optimizer and weights version.
@@ -257,6 +260,7 @@ impl Ppo {
         let mut order: Vec<usize> = (0..n).collect();
         let (mut sum_pg, mut sum_v, mut sum_ent, mut sum_kl, mut sum_clip, mut sum_norm, mut steps) =
             (0f32, 0f32, 0f32, 0f32, 0f32, 0f32, 0f32);
+        let mut skipped = 0usize;
 
         for _epoch in 0..c.epochs {
             order.shuffle(&mut self.rng);
@@ -369,51 +373,87 @@ impl Ppo {
                 let loss = pg_loss.clone() - ent.clone().mul_scalar(c.ent_coef)
                     + v_loss.clone().mul_scalar(c.vf_coef);
 
-                // Backward, global gradient-norm clip, Adam.
+                // The step's statistics first: a non-finite loss (or one that overflows in a
+                // statistic) is never backpropagated.
+                let approx_kl = ((ratio.clone() - 1.0) - log_ratio).mean();
+                let clipped = (ratio - 1.0).abs().greater_elem(c.clip_coef).float().mean();
+                let scalars = [
+                    to_vec(loss.clone())[0],
+                    to_vec(pg_loss)[0],
+                    to_vec(v_loss)[0],
+                    to_vec(ent)[0],
+                    to_vec(approx_kl)[0],
+                    to_vec(clipped)[0],
+                ];
+                if scalars.iter().any(|x| !x.is_finite()) {
+                    skipped += 1;
+                    continue;
+                }
+
+                // Backward, global gradient-norm clip, Adam; never with non-finite gradients.
                 let mut grads = GradientsParams::from_grads(loss.backward(), &self.model);
                 let norm = clip_grad_norm(&self.model, &mut grads, c.max_grad_norm);
+                if !norm.is_finite() {
+                    skipped += 1;
+                    continue;
+                }
                 self.model = self
                     .optimizer
                     .step(c.learning_rate, self.model.clone(), grads);
 
-                let approx_kl = ((ratio.clone() - 1.0) - log_ratio).mean();
-                let clipped = (ratio - 1.0).abs().greater_elem(c.clip_coef).float().mean();
-                sum_pg += to_vec(pg_loss)[0];
-                sum_v += to_vec(v_loss)[0];
-                sum_ent += to_vec(ent)[0];
-                sum_kl += to_vec(approx_kl)[0];
-                sum_clip += to_vec(clipped)[0];
+                let [_, pg, v, e, kl, clip] = scalars;
+                sum_pg += pg;
+                sum_v += v;
+                sum_ent += e;
+                sum_kl += kl;
+                sum_clip += clip;
                 sum_norm += norm;
                 steps += 1.0;
             }
         }
+        if skipped > 0 {
+            tracing::warn!(
+                skipped,
+                "minibatch steps skipped: non-finite loss or gradients"
+            );
+        }
         self.version += 1;
-        let var = |v: &[f32]| {
-            let mean = v.iter().sum::<f32>() / v.len().max(1) as f32;
-            v.iter().map(|x| (x - mean).powi(2)).sum::<f32>() / v.len().max(1) as f32
+        // In f64: returns of validated batches are finite, but their squares summed need not
+        // fit f32.
+        let var = |v: &[f64]| {
+            let n = v.len().max(1) as f64;
+            let mean = v.iter().sum::<f64>() / n;
+            v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n
         };
-        let resid: Vec<f32> = data
-            .returns
+        let returns: Vec<f64> = data.returns.iter().map(|&r| f64::from(r)).collect();
+        let resid: Vec<f64> = returns
             .iter()
             .zip(&data.values)
-            .map(|(r, v)| r - v)
+            .map(|(r, &v)| r - f64::from(v))
             .collect();
-        let var_ret = var(&data.returns);
+        let (var_ret, var_resid) = (var(&returns), var(&resid));
+        let explained = if var_ret > 0.0 {
+            1.0 - var_resid / var_ret
+        } else {
+            0.0
+        };
+        let mean = |sum: f32| if steps > 0.0 { sum / steps } else { 0.0 };
         UpdateStats {
             version: self.version,
             samples: n,
-            policy_loss: sum_pg / steps,
-            value_loss: sum_v / steps,
-            entropy: sum_ent / steps,
-            approx_kl: sum_kl / steps,
-            clip_fraction: sum_clip / steps,
-            grad_norm: sum_norm / steps,
-            explained_variance: if var_ret > 0.0 {
-                1.0 - var(&resid) / var_ret
+            policy_loss: mean(sum_pg),
+            value_loss: mean(sum_v),
+            entropy: mean(sum_ent),
+            approx_kl: mean(sum_kl),
+            clip_fraction: mean(sum_clip),
+            grad_norm: mean(sum_norm),
+            explained_variance: if explained.is_finite() {
+                explained as f32
             } else {
                 0.0
             },
             seconds: start.elapsed().as_secs_f32(),
+            skipped,
         }
     }
 }
@@ -467,5 +507,78 @@ mod tests {
         assert!((adv[1] - d1).abs() < 1e-6);
         assert!((adv[0] - (d0 + g * l * d1)).abs() < 1e-6);
         assert!((adv[2] - d2).abs() < 1e-6);
+    }
+
+    /// The last line of defence: batches the validator accepts at its bounds, and one it would
+    /// not (log-probabilities of −1e30 make the probability ratio infinite), leave the weights
+    /// finite; the non-finite steps are skipped and counted.
+    #[test]
+    fn extreme_batches_never_make_weights_non_finite() {
+        use proto::{BatchLimits, BoolFormula, Proposition, ReachAvoid, Sequence};
+        let net = crate::setup::net_config(actor::EnvKind::Xyz, policy::Method::Plato, false);
+        let config = PpoConfig {
+            num_envs: 4,
+            num_steps: 8,
+            minibatch_size: 16,
+            epochs: 2,
+            ..PpoConfig::paper_continuous()
+        };
+        let mut ppo = Ppo::new(config, net.clone(), 3);
+        let p = Proposition::instance("pos", vec![0.5, -0.5, 0.25]);
+        let n = 32;
+        let batch = |reward: f32, log_prob: f32| TrajectoryBatch {
+            num_envs: 4,
+            num_steps: 8,
+            obs_len: 3,
+            action_width: 3,
+            obs: (0..n * 3)
+                .map(|i| if i % 2 == 0 { 1e6 } else { -1e6 })
+                .collect(),
+            actions: (0..n * 3)
+                .map(|i| if i % 3 == 0 { 1e6 } else { -0.5 })
+                .collect(),
+            took_eps: vec![false; n],
+            eps_allowed: vec![true; n],
+            log_probs: vec![log_prob; n],
+            values: (0..n)
+                .map(|i| if i % 2 == 0 { 1e6 } else { -1e6 })
+                .collect(),
+            rewards: vec![reward; n],
+            dones: (0..n).map(|i| i % 5 == 0).collect(),
+            truncated: vec![false; n],
+            final_values: vec![0.0; n],
+            context_of: vec![0; n],
+            contexts: vec![Context {
+                sequence: Sequence::new(vec![ReachAvoid {
+                    reach: BoolFormula::Prop(p.clone()),
+                    avoid: BoolFormula::False,
+                }]),
+                props: vec![p.clone()],
+            }],
+            next_values: vec![-1e6; 4],
+            ..TrajectoryBatch::default()
+        };
+        let limits = BatchLimits {
+            obs_len: 3,
+            action: net.action,
+            predicates: net.predicates.clone(),
+            max_episode_length: 1000,
+            num_stages: 1,
+        };
+        for (reward, log_prob) in [(1e6, -1e6), (-1e6, 1e6), (1e6, 0.0)] {
+            let b = batch(reward, log_prob);
+            assert_eq!(b.validate_for(&limits), Ok(()));
+            let stats = ppo.update(std::slice::from_ref(&b));
+            assert!(weights::check_finite(&ppo.weights()).is_ok(), "{stats:?}");
+            for v in [stats.policy_loss, stats.value_loss, stats.grad_norm] {
+                assert!(v.is_finite(), "{stats:?}");
+            }
+        }
+        let beyond = batch(1.0, -1e30);
+        assert!(beyond.validate().is_err());
+        let stats = ppo.update(std::slice::from_ref(&beyond));
+        assert!(stats.skipped > 0, "{stats:?}");
+        assert!(weights::check_finite(&ppo.weights()).is_ok());
+        assert!(stats.policy_loss.is_finite() && stats.explained_variance.is_finite());
     }
 }
