@@ -9,7 +9,8 @@
 //! - [`eval`]: the paper's evaluation tables;
 //! - [`probe`]: goal-conditioning probes on FalloutWorld;
 //! - [`metrics`]: CSV, TensorBoard events and learning-curve PNGs;
-//! - [`checkpoint`]: exact resumption.
+//! - [`checkpoint`]: exact resumption;
+//! - [`stats`]: `learner-stats.json`, refusals per sender.
 
 pub mod checkpoint;
 pub mod config;
@@ -20,6 +21,7 @@ pub mod probe;
 pub mod service;
 pub mod setup;
 pub mod signals;
+pub mod stats;
 pub mod train;
 
 pub use config::{PpoConfig, TrainConfig};

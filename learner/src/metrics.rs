@@ -166,6 +166,19 @@ impl EventWriter {
         Ok(w)
     }
 
+    /// Continues an event file after its last record at or before `step`, dropping the rest.
+    pub fn resume(file: &Path, step: u64) -> std::io::Result<Self> {
+        let bytes = std::fs::read(file)?;
+        let keep = records_up_to(&bytes, step);
+        let f = std::fs::OpenOptions::new().write(true).open(file)?;
+        f.set_len(keep as u64)?;
+        drop(f);
+        let out = std::fs::OpenOptions::new().append(true).open(file)?;
+        Ok(EventWriter {
+            out: BufWriter::new(out),
+        })
+    }
+
     fn record(&mut self, data: &[u8]) -> std::io::Result<()> {
         let len = (data.len() as u64).to_le_bytes();
         self.out.write_all(&len)?;
@@ -202,6 +215,75 @@ impl EventWriter {
     }
 }
 
+/// Where a resumed run continues: its checkpoint's update and environment step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ResumePoint {
+    pub update: u64,
+    pub step: u64,
+}
+
+/// The run's TensorBoard event file: the first `events.out.tfevents.*.platoltl` by name.
+fn event_file(dir: &Path) -> Option<std::path::PathBuf> {
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("events.out.tfevents.") && n.ends_with(".platoltl"))
+        })
+        .collect();
+    files.sort();
+    files.into_iter().next()
+}
+
+/// The byte length of the records of `bytes` up to the last whose step is at most `step`: a
+/// record that fails its checksums, is cut short (a crash mid-write) or lies beyond `step`
+/// ends the kept prefix. The file-version record (step 0) is always kept.
+fn records_up_to(bytes: &[u8], step: u64) -> usize {
+    let mut i = 0usize;
+    while let Some(header) = bytes.get(i..i + 12) {
+        let (len_bytes, crc) = header.split_at(8);
+        let len = u64::from_le_bytes(len_bytes.try_into().unwrap_or([0xff; 8]));
+        if u32::from_le_bytes(crc.try_into().unwrap_or([0; 4])) != masked_crc(len_bytes) {
+            break;
+        }
+        let Some(end) = usize::try_from(len)
+            .ok()
+            .and_then(|l| (i + 12).checked_add(l))
+            .filter(|&e| e + 4 <= bytes.len())
+        else {
+            break;
+        };
+        let data = &bytes[i + 12..end];
+        if u32::from_le_bytes(bytes[end..end + 4].try_into().unwrap_or([0; 4])) != masked_crc(data)
+        {
+            break;
+        }
+        if event_step(data).is_none_or(|s| s > step) {
+            break;
+        }
+        i = end + 4;
+    }
+    i
+}
+
+/// The step of an Event as [`event`] writes it: wall time (field 1, fixed64), then the step
+/// (field 2, varint).
+fn event_step(data: &[u8]) -> Option<u64> {
+    if data.first() != Some(&0x09) || data.get(9) != Some(&0x10) {
+        return None;
+    }
+    let mut v = 0u64;
+    for (k, &b) in data.get(10..)?.iter().take(10).enumerate() {
+        v |= u64::from(b & 0x7f) << (7 * k);
+        if b & 0x80 == 0 {
+            return Some(v);
+        }
+    }
+    None
+}
+
 /// CSV + TensorBoard + in-memory history.
 pub struct MetricsLog {
     csv: BufWriter<File>,
@@ -210,26 +292,36 @@ pub struct MetricsLog {
 }
 
 impl MetricsLog {
-    /// Opens `dir/metrics.csv` (appending, keeping earlier rows when resuming) and a new
-    /// TensorBoard event file.
-    pub fn open(dir: &Path, resume: bool) -> std::io::Result<Self> {
+    /// Opens `dir/metrics.csv` and the TensorBoard event file: new ones, or on resume the run's
+    /// own, cut back to the checkpoint. Updates logged after it (a crash loses them, and the
+    /// resumed run does them again) are dropped from both, so neither repeats an update.
+    pub fn open(dir: &Path, resume: Option<ResumePoint>) -> std::io::Result<Self> {
         let path = dir.join("metrics.csv");
-        let history = if resume && path.exists() {
-            Row::read_csv(&path)?
-        } else {
-            Vec::new()
+        let history = match resume {
+            Some(at) if path.exists() => {
+                let mut rows = Row::read_csv(&path)?;
+                rows.retain(|r| r.update <= at.update);
+                rows
+            }
+            _ => Vec::new(),
         };
-        let mut csv = BufWriter::new(File::create(&path)?);
-        writeln!(csv, "{}", Row::HEADER)?;
-        for r in &history {
-            writeln!(csv, "{}", r.csv())?;
+        // The kept rows go to a new file that replaces the old, so a crash now loses nothing.
+        let tmp = dir.join("metrics.csv.tmp");
+        {
+            let mut w = BufWriter::new(File::create(&tmp)?);
+            writeln!(w, "{}", Row::HEADER)?;
+            for r in &history {
+                writeln!(w, "{}", r.csv())?;
+            }
+            w.flush()?;
         }
-        csv.flush()?;
-        Ok(MetricsLog {
-            csv,
-            tb: EventWriter::create(dir)?,
-            history,
-        })
+        std::fs::rename(&tmp, &path)?;
+        let csv = BufWriter::new(std::fs::OpenOptions::new().append(true).open(&path)?);
+        let tb = match (resume, event_file(dir)) {
+            (Some(at), Some(file)) => EventWriter::resume(&file, at.step)?,
+            _ => EventWriter::create(dir)?,
+        };
+        Ok(MetricsLog { csv, tb, history })
     }
 
     pub fn push(&mut self, row: Row) -> std::io::Result<()> {
@@ -377,6 +469,77 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// A run killed after update 5 and resumed from its checkpoint at update 3: rows and
+    /// events after the checkpoint go, the event file is continued (no second file), and a cut
+    /// record at the end of it is dropped.
+    #[test]
+    fn resume_drops_what_came_after_the_checkpoint() {
+        let dir = std::env::temp_dir().join(format!("plato-resume-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let row = |u: u64| Row {
+            update: u,
+            step: 100 * u,
+            ..Row::default()
+        };
+        {
+            let mut log = MetricsLog::open(&dir, None).unwrap();
+            for u in 1..=5 {
+                log.push(row(u)).unwrap();
+            }
+        }
+        let file = event_file(&dir).unwrap();
+        let full = std::fs::read(&file).unwrap();
+        assert_eq!(records_up_to(&full, u64::MAX), full.len());
+        // A record cut short by the crash.
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&file)
+            .unwrap()
+            .write_all(&full[full.len() - 30..full.len() - 10])
+            .unwrap();
+        let at = ResumePoint {
+            update: 3,
+            step: 300,
+        };
+        {
+            let mut log = MetricsLog::open(&dir, Some(at)).unwrap();
+            assert_eq!(log.history.len(), 3);
+            for u in 4..=6 {
+                log.push(row(u)).unwrap();
+            }
+        }
+        let updates: Vec<u64> = Row::read_csv(&dir.join("metrics.csv"))
+            .unwrap()
+            .iter()
+            .map(|r| r.update)
+            .collect();
+        assert_eq!(updates, (1..=6).collect::<Vec<u64>>());
+        let files = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .is_ok_and(|e| e.file_name().to_string_lossy().starts_with("events.out"))
+            })
+            .count();
+        assert_eq!(files, 1, "a second event file");
+        let bytes = std::fs::read(&file).unwrap();
+        assert_eq!(
+            records_up_to(&bytes, u64::MAX),
+            bytes.len(),
+            "a torn record remains"
+        );
+        let mut steps = Vec::new();
+        let mut i = 0;
+        while i < bytes.len() {
+            let len = u64::from_le_bytes(bytes[i..i + 8].try_into().unwrap()) as usize;
+            steps.push(event_step(&bytes[i + 12..i + 12 + len]).unwrap());
+            i += 16 + len;
+        }
+        assert_eq!(steps, vec![0, 100, 200, 300, 400, 500, 600]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn csv_round_trips() {
         let dir = std::env::temp_dir().join(format!("plato-csv-{}", std::process::id()));
@@ -390,10 +553,14 @@ mod tests {
             ..Row::default()
         };
         {
-            let mut log = MetricsLog::open(&dir, false).unwrap();
+            let mut log = MetricsLog::open(&dir, None).unwrap();
             log.push(row.clone()).unwrap();
         }
-        let log = MetricsLog::open(&dir, true).unwrap();
+        let at = Some(ResumePoint {
+            update: 3,
+            step: 300,
+        });
+        let log = MetricsLog::open(&dir, at).unwrap();
         assert_eq!(log.history.len(), 1);
         assert_eq!(log.history[0].update, 3);
         assert_eq!(log.history[0].eval_success, Some(0.5));

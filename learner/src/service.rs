@@ -12,6 +12,12 @@
 //! - **Asynchronous** (`max_lag > 0`): batches up to `max_lag` versions old are used, older
 //!   ones dropped and counted; an update runs once a full batch's worth has arrived.
 //!
+//! Every batch is checked before it counts: it decodes and validates
+//! ([`TrajectoryBatch::validate_for`] this environment), the actor id in its key is the one in
+//! its body and a live actor's, its curriculum state fits the curriculum, and (synchronous) it is
+//! the actor's first for the version. A refused batch is logged with its sender and counted per
+//! sender in `RUN/learner-stats.json` ([`LearnerStats`]); it never ends the learner.
+//!
 //! Batches are ordered by actor id before the update, so a synchronous run is deterministic.
 //! Checkpoints are written every `checkpoint_every` updates, on SIGTERM/SIGINT and at the end;
 //! `--resume` continues from them, and the first weights after a resume tell actors to restart
@@ -23,18 +29,19 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use actor::CurriculumState;
+use actor::{CurriculumConfig, CurriculumState, Env};
 use indicatif::{ProgressBar, ProgressStyle};
-use proto::TrajectoryBatch;
 use proto::wire::{self, Message, Reseed, Weights};
+use proto::{BatchLimits, TrajectoryBatch};
 use rand::RngCore;
 use transport::zenoh::Wait;
-use transport::{Counters, Keys, Reliable, zenoh};
+use transport::{Keys, Reliable, zenoh};
 
 use crate::checkpoint::{self, Checkpoint, TrainState};
-use crate::metrics::{MetricsLog, Row, plot};
+use crate::metrics::{MetricsLog, ResumePoint, Row, plot};
 use crate::ppo::Ppo;
 use crate::setup::net_config;
+use crate::stats::LearnerStats;
 
 /// What to train and how to coordinate.
 #[derive(Clone, Debug)]
@@ -135,7 +142,30 @@ pub fn run_learner(
         tracing::info!(update, version = ppo.version, "resuming from checkpoint");
     }
     write_run_files(opts, &net)?;
-    let mut log = MetricsLog::open(&opts.run.out, opts.run.resume).map_err(|e| e.to_string())?;
+    let resume_at = opts.run.resume.then_some(ResumePoint { update, step });
+    let mut log = MetricsLog::open(&opts.run.out, resume_at).map_err(|e| e.to_string())?;
+    let mut stats = if opts.run.resume {
+        LearnerStats::load(&opts.run.out)
+    } else {
+        LearnerStats::default()
+    };
+    (stats.updates, stats.steps, stats.version) = (update, step, ppo.version);
+    stats.interrupted = false;
+    let curriculum = CurriculumConfig::paper(opts.run.env);
+    let limits = BatchLimits {
+        obs_len: net.obs.len(),
+        action: net.action,
+        predicates: net.predicates.clone(),
+        // Actors run with the configuration's time limit (launch.sh, docker-compose); the
+        // environment's own cap is the default of `actor serve`.
+        max_episode_length: u32::try_from(
+            c.ppo
+                .max_episode_length
+                .max(actor::AnyEnv::by_kind(opts.run.env).max_steps()),
+        )
+        .unwrap_or(u32::MAX),
+        num_stages: u32::try_from(curriculum.stages.len()).unwrap_or(u32::MAX),
+    };
 
     // zenoh: weights out, trajectories and liveliness in.
     let instance = rand::rng().next_u64();
@@ -193,7 +223,9 @@ pub fn run_learner(
         .declare_subscriber(keys.all_trajectories())
         .wait()
         .map_err(|e| format!("trajectory subscriber: {e}"))?;
-    let counters = Counters::default();
+    // Stats are written after every update and, while refusals come in, once a second.
+    let mut stats_dirty = false;
+    let mut stats_saved = Instant::now();
 
     let publish = |ppo: &Ppo, reseed: Option<Reseed>, evaluate: bool| -> Result<(), String> {
         let msg = Message::Weights(Weights {
@@ -253,6 +285,10 @@ pub fn run_learner(
                 );
                 break;
             }
+            if stats_dirty && stats_saved.elapsed() > Duration::from_secs(1) {
+                save_stats(&stats, &opts.run.out);
+                (stats_dirty, stats_saved) = (false, Instant::now());
+            }
             if last_log.elapsed() > Duration::from_secs(10) {
                 tracing::info!(
                     version = ppo.version,
@@ -268,34 +304,44 @@ pub fn run_learner(
                 Ok(None) => continue,
                 Err(e) => return Err(format!("trajectory subscriber closed: {e}")),
             };
+            let key = sample.key_expr().as_str();
+            // The sender is the key's last chunk, which `P/trajectories/*` matches.
+            let sender = key.rsplit('/').next().unwrap_or(key).to_string();
             let batch = match wire::decode(&sample.payload().to_bytes()) {
                 Ok(Message::Trajectory(b)) => *b,
                 Ok(other) => {
-                    counters.malformed.fetch_add(1, Ordering::Relaxed);
-                    tracing::warn!(
-                        "ignored a {} message on {}",
-                        other.kind(),
-                        sample.key_expr()
+                    stats.refuse(
+                        &sender,
+                        "wrong_kind",
+                        &format!("a {} message on {key}", other.kind()),
                     );
+                    stats_dirty = true;
                     continue;
                 }
                 Err(e) => {
-                    counters.reject("trajectory batch", &e);
+                    stats.refuse(&sender, e.reason(), &e);
+                    stats_dirty = true;
                     continue;
                 }
             };
-            if batch.obs_len != net.obs.len() || batch.action_width != net.action.width() {
-                counters.malformed.fetch_add(1, Ordering::Relaxed);
-                tracing::warn!(
-                    actor = batch.actor_id,
-                    "rejected a batch shaped for another network"
-                );
+            let refusal = check_batch(
+                session,
+                keys,
+                &shared,
+                &batch,
+                &sender,
+                &limits,
+                &curriculum,
+            );
+            if let Err((reason, detail)) = refusal {
+                stats.refuse(&sender, reason, &detail);
+                stats_dirty = true;
                 continue;
             }
-            let fresh = batch.policy_version + opts.max_lag >= ppo.version
+            let fresh = batch.policy_version.saturating_add(opts.max_lag) >= ppo.version
                 && batch.policy_version <= ppo.version;
             if !fresh {
-                counters.stale.fetch_add(1, Ordering::Relaxed);
+                stats.stale += 1;
                 tracing::debug!(
                     actor = batch.actor_id,
                     version = batch.policy_version,
@@ -303,7 +349,18 @@ pub fn run_learner(
                 );
                 continue;
             }
-            counters.accepted.fetch_add(1, Ordering::Relaxed);
+            if opts.max_lag == 0 && got.contains_key(&batch.actor_id) {
+                // A synchronous actor sends one batch per version: a second is not its own.
+                stats.refuse(
+                    &sender,
+                    "duplicate",
+                    &format!("a second batch for version {}", batch.policy_version),
+                );
+                stats_dirty = true;
+                continue;
+            }
+            stats.accepted += 1;
+            stats.actor_report(batch.actor_id, &batch.weights_refused);
             if let Some(cs) = &batch.curriculum {
                 curricula.insert(batch.actor_id, cs.clone());
             }
@@ -318,7 +375,7 @@ pub fn run_learner(
         }
         first = false;
         let batches: Vec<TrajectoryBatch> = got.into_values().chain(extra).collect();
-        let stats = ppo.update(&batches);
+        let result = ppo.update(&batches);
         update += 1;
         let collected: u64 = batches.iter().map(|b| b.len() as u64).sum();
         step += collected;
@@ -342,13 +399,13 @@ pub fn run_learner(
                 .map(|b| b.stage as usize + 1)
                 .min()
                 .unwrap_or(1),
-            policy_loss: f64::from(stats.policy_loss),
-            value_loss: f64::from(stats.value_loss),
-            entropy: f64::from(stats.entropy),
-            approx_kl: f64::from(stats.approx_kl),
-            clip_fraction: f64::from(stats.clip_fraction),
-            grad_norm: f64::from(stats.grad_norm),
-            explained_variance: f64::from(stats.explained_variance),
+            policy_loss: f64::from(result.policy_loss),
+            value_loss: f64::from(result.value_loss),
+            entropy: f64::from(result.entropy),
+            approx_kl: f64::from(result.approx_kl),
+            clip_fraction: f64::from(result.clip_fraction),
+            grad_norm: f64::from(result.grad_norm),
+            explained_variance: f64::from(result.explained_variance),
             eval_success: (!evals.is_empty())
                 .then(|| evals.iter().sum::<f64>() / evals.len() as f64),
         };
@@ -369,6 +426,10 @@ pub fn run_learner(
             best = Some(success);
         }
         log.push(row).map_err(|e| e.to_string())?;
+        stats.skipped_minibatches += result.skipped as u64;
+        (stats.updates, stats.steps, stats.version) = (update, step, ppo.version);
+        save_stats(&stats, &opts.run.out);
+        (stats_dirty, stats_saved) = (false, Instant::now());
 
         let boundary =
             c.checkpoint_every > 0 && update % c.checkpoint_every as u64 == 0 && step < total;
@@ -413,27 +474,16 @@ pub fn run_learner(
     ) {
         tracing::warn!("learning curves not drawn: {e}");
     }
-    let (accepted, wrong, malformed, stale) = counters.snapshot();
-    let stats = serde_json::json!({
-        "updates": update,
-        "steps": step,
-        "version": ppo.version,
-        "accepted": accepted,
-        "wrong_version": wrong,
-        "malformed": malformed,
-        "stale": stale,
-        "interrupted": interrupted,
-    });
-    if let Err(e) = std::fs::write(opts.run.out.join("learner-stats.json"), stats.to_string()) {
-        tracing::warn!("writing learner-stats.json: {e}");
-    }
+    (stats.updates, stats.steps, stats.version) = (update, step, ppo.version);
+    stats.interrupted = interrupted;
+    save_stats(&stats, &opts.run.out);
     Ok(TrainSummary {
         updates: update,
         steps: step,
         seconds: secs,
         history: log.history.clone(),
-        stale,
-        rejected: wrong + malformed,
+        stale: stats.stale,
+        rejected: stats.rejected,
         weights: if interrupted {
             checkpoint::weights_path(&opts.run.out)
         } else {
@@ -471,10 +521,10 @@ fn save(
     elapsed: f64,
     curricula: &BTreeMap<u32, String>,
 ) -> Result<(), String> {
-    // Curriculum states are indexed by actor id; missing actors keep their own.
-    let max = curricula.keys().next_back().map_or(0, |&a| a as usize + 1);
-    let mut states: Vec<CurriculumState> = Vec::with_capacity(max);
-    for a in 0..max as u32 {
+    // Curriculum states are indexed by actor id, 0, 1, ... up to the first missing one (whose
+    // actors keep their own): the vector grows with the states there are, never with an id.
+    let mut states: Vec<CurriculumState> = Vec::new();
+    for a in 0u32.. {
         match curricula.get(&a).and_then(|s| serde_json::from_str(s).ok()) {
             Some(s) => states.push(s),
             None => break,
@@ -501,4 +551,68 @@ fn save(
             optimizer: ppo.optimizer_state()?,
         },
     )
+}
+
+fn save_stats(stats: &LearnerStats, run: &std::path::Path) {
+    if let Err(e) = stats.save(run) {
+        tracing::warn!("{e}");
+    }
+}
+
+/// Whether a decoded batch may count, or the reason and detail of its refusal: its key and body
+/// name the same actor, a live one, and it fits this environment and curriculum.
+fn check_batch(
+    session: &zenoh::Session,
+    keys: &Keys,
+    shared: &Shared,
+    batch: &TrajectoryBatch,
+    sender: &str,
+    limits: &BatchLimits,
+    curriculum: &CurriculumConfig,
+) -> Result<(), (&'static str, String)> {
+    if Keys::actor_of(sender) != Some(batch.actor_id) {
+        return Err((
+            "key_mismatch",
+            format!(
+                "the key names actor {}, the batch actor {}",
+                proto::rejections::label(sender),
+                batch.actor_id
+            ),
+        ));
+    }
+    if !is_alive(session, keys, shared, batch.actor_id) {
+        return Err((
+            "unknown_actor",
+            format!("actor {} has no liveliness token", batch.actor_id),
+        ));
+    }
+    batch.validate_for(limits).map_err(|e| ("invalid", e))?;
+    if let Some(json) = &batch.curriculum {
+        serde_json::from_str::<CurriculumState>(json)
+            .map_err(|e| e.to_string())
+            .and_then(|st| st.check(curriculum))
+            .map_err(|e| ("invalid", format!("curriculum state: {e}")))?;
+    }
+    Ok(())
+}
+
+/// Whether `actor` holds a liveliness token. The subscriber's set can lag behind an actor
+/// that has just started, so an id not in it is looked up once before it counts as unknown.
+fn is_alive(session: &zenoh::Session, keys: &Keys, shared: &Shared, actor: u32) -> bool {
+    if shared.alive.lock().is_ok_and(|a| a.contains(&actor)) {
+        return true;
+    }
+    let Ok(replies) = session
+        .liveliness()
+        .get(keys.actor_alive(actor))
+        .timeout(Duration::from_millis(500))
+        .wait()
+    else {
+        return false;
+    };
+    let found = replies.recv().is_ok_and(|r| r.result().is_ok());
+    if found && let Ok(mut alive) = shared.alive.lock() {
+        alive.insert(actor);
+    }
+    found
 }
