@@ -160,6 +160,8 @@ pub struct Cluster {
     pub learner_port: u16,
     pub automaton_port: u16,
     pub config: PathBuf,
+    /// The environment learner and actors run (`xyz` unless [`Cluster::for_env`]).
+    pub env: &'static str,
     pub automaton: Option<Proc>,
     pub learner: Option<Proc>,
     pub actors: Vec<Proc>,
@@ -167,6 +169,10 @@ pub struct Cluster {
 
 impl Cluster {
     pub fn new(name: &str, updates: u64, checkpoint_every: u64) -> Cluster {
+        Cluster::for_env(name, updates, checkpoint_every, "xyz")
+    }
+
+    pub fn for_env(name: &str, updates: u64, checkpoint_every: u64, env: &'static str) -> Cluster {
         let dir = scratch(name);
         let config = tiny_config(&dir, updates, checkpoint_every);
         Cluster {
@@ -174,6 +180,7 @@ impl Cluster {
             learner_port: free_port(),
             automaton_port: free_port(),
             config,
+            env,
             dir,
             automaton: None,
             learner: None,
@@ -203,7 +210,7 @@ impl Cluster {
             "--connect",
             &endpoint(self.automaton_port),
             "--env",
-            "xyz",
+            self.env,
             "--method",
             "plato",
             "--seed",
@@ -254,7 +261,7 @@ impl Cluster {
             "--connect",
             &endpoint(self.automaton_port),
             "--env",
-            "xyz",
+            self.env,
             "--id",
             &id.to_string(),
             "--num-envs",
@@ -307,4 +314,84 @@ impl Cluster {
             .and_then(|t| serde_json::from_str(&t).ok())
             .unwrap_or(serde_json::Value::Null)
     }
+}
+
+/// A zenoh session of the test's own (an attacker's, a probe's) connected to `endpoints`.
+/// Peers do not route for each other, so it connects to everyone it must reach.
+pub fn session_to(endpoints: &[String]) -> transport::zenoh::Session {
+    transport::open(&transport::ConnectArgs {
+        connect: endpoints.to_vec(),
+        ..transport::ConnectArgs::default()
+    })
+    .expect("zenoh session")
+}
+
+/// Publishes raw bytes on `key`, blocking under congestion as the services do.
+pub fn put(session: &transport::zenoh::Session, key: String, bytes: Vec<u8>) {
+    use transport::zenoh::Wait;
+    session
+        .put(key, bytes)
+        .congestion_control(transport::zenoh::qos::CongestionControl::Block)
+        .wait()
+        .expect("put");
+}
+
+/// The learner's latest weights message, as actors ask for it.
+pub fn latest_weights(
+    session: &transport::zenoh::Session,
+    keys: &transport::Keys,
+) -> Option<proto::wire::Weights> {
+    use transport::zenoh::Wait;
+    let replies = session
+        .get(keys.weights_latest())
+        .timeout(Duration::from_secs(5))
+        .wait()
+        .ok()?;
+    while let Ok(reply) = replies.recv() {
+        if let Ok(sample) = reply.result()
+            && let Ok(proto::wire::Message::Weights(w)) =
+                proto::wire::decode(&sample.payload().to_bytes())
+        {
+            return Some(w);
+        }
+    }
+    None
+}
+
+/// The next batch `actor` publishes (the session must reach the actor directly).
+pub fn capture_batch(
+    session: &transport::zenoh::Session,
+    keys: &transport::Keys,
+    actor: u32,
+    within: Duration,
+) -> Option<proto::TrajectoryBatch> {
+    use transport::zenoh::Wait;
+    let sub = session
+        .declare_subscriber(keys.trajectories(actor))
+        .wait()
+        .ok()?;
+    let start = Instant::now();
+    while start.elapsed() < within {
+        if let Ok(Some(sample)) = sub.recv_timeout(Duration::from_millis(200))
+            && let Ok(proto::wire::Message::Trajectory(b)) =
+                proto::wire::decode(&sample.payload().to_bytes())
+        {
+            return Some(*b);
+        }
+    }
+    None
+}
+
+/// Every numeric cell of a run's metrics.csv that is not finite, as (update, column).
+pub fn non_finite_metrics(run: &Path) -> Vec<(String, usize)> {
+    metric_rows(run)
+        .iter()
+        .flat_map(|r| {
+            r.iter()
+                .enumerate()
+                .filter(|(_, v)| !v.is_empty() && !v.parse::<f64>().is_ok_and(f64::is_finite))
+                .map(|(i, _)| (r[0].clone(), i))
+                .collect::<Vec<_>>()
+        })
+        .collect()
 }
