@@ -199,12 +199,6 @@ impl TrajectoryBatch {
         for (i, c) in self.contexts.iter().enumerate() {
             check_context(c).map_err(|e| format!("contexts[{i}]: {e}"))?;
         }
-        if self.episodes.len() > n {
-            return Err(format!(
-                "{} episodes ended in {n} transitions",
-                self.episodes.len()
-            ));
-        }
         for (i, e) in self.episodes.iter().enumerate() {
             if !e.ret.is_finite() || e.ret.abs() > MAX_MAGNITUDE {
                 return Err(format!("episodes[{i}].ret = {} is not a return", e.ret));
@@ -233,7 +227,7 @@ impl TrajectoryBatch {
 
     /// [`Self::validate`], then everything the environment fixes: the observation length, the
     /// action space (a discrete action is an index below `n`, or 0 or `n` for an ε-action),
-    /// episode lengths within the time limit, curriculum stages that exist, and propositions
+    /// episode counts and lengths within the time limit, curriculum stages that exist, and propositions
     /// that instantiate the environment's predicates with their arity.
     pub fn validate_for(&self, limits: &BatchLimits) -> Result<(), String> {
         self.validate()?;
@@ -266,6 +260,20 @@ impl TrajectoryBatch {
             return Err(format!(
                 "curriculum stage {} of {} stages",
                 self.stage, limits.num_stages
+            ));
+        }
+        // Actors report episode ends in start order, so a batch may carry ends held back from
+        // up to one episode length before it, but no more.
+        let window = self
+            .num_steps
+            .saturating_add(limits.max_episode_length as usize)
+            .saturating_mul(self.num_envs);
+        if self.episodes.len() > window {
+            return Err(format!(
+                "{} episodes from {} environments in {} steps",
+                self.episodes.len(),
+                self.num_envs,
+                self.num_steps
             ));
         }
         for (i, e) in self.episodes.iter().enumerate() {

@@ -244,6 +244,8 @@ enum Mutation {
     /// Flips one flag of one boolean array.
     Flag(u8, usize),
     Episode(f32, u32, u32),
+    /// Many well-formed episode ends (a batch may carry those held back, within bounds).
+    Episodes(usize),
     Ids(u32, u64, u32),
     Eval(f64),
     /// One parameter of a context's proposition, or a renamed predicate.
@@ -264,6 +266,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         (0u8..4, any::<usize>()).prop_map(|(f, i)| Mutation::Flag(f, i)),
         (edgy_f32(), edgy_u32(), edgy_u32()).prop_map(|(r, l, s)| Mutation::Episode(r, l, s)),
         (edgy_u32(), any::<u64>(), edgy_u32()).prop_map(|(a, v, s)| Mutation::Ids(a, v, s)),
+        (0usize..3000).prop_map(Mutation::Episodes),
         prop_oneof![
             Just(f64::NAN),
             Just(f64::INFINITY),
@@ -374,6 +377,12 @@ fn apply(b: &mut TrajectoryBatch, m: &Mutation) {
             success: false,
             stage,
         }),
+        Mutation::Episodes(k) => b.episodes.extend((0..k).map(|_| EpisodeStats {
+            ret: 0.0,
+            length: 5,
+            success: false,
+            stage: 0,
+        })),
         Mutation::Ids(actor, version, stage) => {
             b.actor_id = actor;
             b.policy_version = version;
@@ -473,7 +482,6 @@ fn edit(bytes: &mut Vec<u8>, e: &ByteEdit) {
 fn check_invariants(b: &TrajectoryBatch) {
     let n = b.num_envs as u128 * b.num_steps as u128;
     assert!(n > 0, "an empty batch was accepted");
-    let n_us = n as usize;
     for (name, len, want) in [
         ("obs", b.obs.len(), n * b.obs_len as u128),
         ("actions", b.actions.len(), n * b.action_width as u128),
@@ -509,7 +517,6 @@ fn check_invariants(b: &TrajectoryBatch) {
             .iter()
             .all(|&c| (c as usize) < b.contexts.len())
     );
-    assert!(b.episodes.len() <= n_us);
     assert!(b.episodes.iter().all(|e| e.ret.is_finite() && e.length > 0));
     assert!(b.eval_success.is_none_or(|e| (0.0..=1.0).contains(&e)));
     assert!(b.contexts.iter().all(|c| {
@@ -523,6 +530,8 @@ fn check_invariants(b: &TrajectoryBatch) {
             assert_eq!(b.obs_len, l.obs_len);
             assert!(b.stage < l.num_stages);
             assert!(b.episodes.iter().all(|e| e.length <= l.max_episode_length));
+            let window = (b.num_steps as u128 + l.max_episode_length as u128) * b.num_envs as u128;
+            assert!(b.episodes.len() as u128 <= window);
             if let ActionSpace::Discrete { n } = l.action {
                 assert!(b.actions.iter().zip(&b.took_eps).all(|(&a, &eps)| {
                     a.fract() == 0.0 && a >= 0.0 && (a < n as f32 || eps && a == n as f32)
