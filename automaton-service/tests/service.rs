@@ -349,7 +349,12 @@ fn foreign_envelopes_are_answered_and_counted() {
     for garbage in [
         b"\x00\x01\x02garbage".to_vec(),
         Vec::new(),
-        b"PLTL\x01\x00\xff\xff\xff".to_vec(),
+        [
+            &b"PLTL"[..],
+            &PROTOCOL_VERSION.to_le_bytes(),
+            b"\xff\xff\xff",
+        ]
+        .concat(),
     ] {
         let (ok, _, bytes) = raw_get(&t.session, &t.keys.sequences(), garbage, None);
         assert!(!ok);
