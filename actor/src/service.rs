@@ -210,7 +210,9 @@ impl WeightsInbox {
             }
             _ => {
                 let latest = self.ask(session);
-                if latest.as_ref().is_none_or(|l| l.instance != w.instance) {
+                // No answer proves nothing (the learner may be restarting): the message is
+                // only dropped, and the wait asks again.
+                if latest.as_ref().is_some_and(|l| l.instance != w.instance) {
                     self.refuse(
                         &claimed_sender(&w),
                         "unconfirmed",
