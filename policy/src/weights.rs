@@ -169,19 +169,23 @@ mod tests {
     use crate::layers::to_vec;
     use proto::{ActionSpace, ObsSpace, PredicateSpec};
 
-    #[test]
-    fn round_trip_keeps_values_ids_and_version() {
-        let device = Device::flex();
-        let config = NetConfig {
+    fn tiny(predicate: PredicateSpec) -> NetConfig {
+        NetConfig {
             method: Method::Plato,
             obs: ObsSpace::Vector { dim: 3 },
             action: ActionSpace::Continuous { dim: 3 },
-            predicates: vec![PredicateSpec::new("pos", 3)],
+            predicates: vec![predicate],
             vocab: vec![],
             max_props: 4,
             max_true: 1,
             sizes: Sizes::tiny(),
-        };
+        }
+    }
+
+    #[test]
+    fn round_trip_keeps_values_ids_and_version() {
+        let device = Device::flex();
+        let config = tiny(PredicateSpec::new("pos", 3));
         let a = build(&config, &device);
         let bytes = to_bytes(&a, &config, 42).unwrap();
         let (v, c) = read_header(&bytes).unwrap();
@@ -207,16 +211,7 @@ mod tests {
     #[test]
     fn non_finite_or_misfit_weights_leave_the_network_as_it_was() {
         let device = Device::flex();
-        let config = NetConfig {
-            method: Method::Plato,
-            obs: ObsSpace::Vector { dim: 3 },
-            action: ActionSpace::Continuous { dim: 3 },
-            predicates: vec![PredicateSpec::on("pos", 3, -1.0, 1.0)],
-            vocab: vec![],
-            max_props: 4,
-            max_true: 1,
-            sizes: Sizes::tiny(),
-        };
+        let config = tiny(PredicateSpec::on("pos", 3, -1.0, 1.0));
         let a = build(&config, &device);
         let mut nan = to_bytes(&a, &config, 5).unwrap();
         assert!(check_finite(&nan).is_ok());

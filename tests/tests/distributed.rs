@@ -10,10 +10,10 @@
 use std::sync::Mutex;
 use std::time::Duration;
 
-use e2e::{Cluster, endpoint, metric_rows, wait_until};
+use e2e::{Cluster, endpoint, metric_rows, put, session_to, wait_until};
 use proto::wire::{self, Message, Weights};
+use transport::Keys;
 use transport::zenoh::Wait;
-use transport::{ConnectArgs, Keys};
 
 /// One cluster at a time: the machine has two cores.
 static SERIAL: Mutex<()> = Mutex::new(());
@@ -197,15 +197,11 @@ fn malformed_and_wrong_version_messages_are_rejected_and_counted() {
         "no progress:\n{}",
         c.logs()
     );
-    let args = ConnectArgs {
-        connect: vec![
-            endpoint(c.learner_port),
-            endpoint(c.automaton_port),
-            endpoint(actor_port),
-        ],
-        ..ConnectArgs::default()
-    };
-    let session = transport::open(&args).expect("session");
+    let session = session_to(&[
+        endpoint(c.learner_port),
+        endpoint(c.automaton_port),
+        endpoint(actor_port),
+    ]);
     let keys = Keys::new("plato");
     std::thread::sleep(Duration::from_secs(1));
     let bogus_weights = Message::Weights(Weights {
@@ -233,11 +229,7 @@ fn malformed_and_wrong_version_messages_are_rejected_and_counted() {
                 wire::encode_with_version(&bogus_weights, 42),
             ),
         ] {
-            session
-                .put(key, bytes)
-                .congestion_control(transport::zenoh::qos::CongestionControl::Block)
-                .wait()
-                .expect("put");
+            put(&session, key, bytes);
         }
         // And garbage queries to the automaton service, which answers with errors.
         let replies = session
