@@ -247,6 +247,27 @@ impl Cluster {
         self.start_actor(1);
     }
 
+    /// The automaton service, a learner waiting for one actor, and actor 0 listening so that a
+    /// test's own session can reach it. Once two updates are logged, returns that session,
+    /// connected to all three.
+    pub fn start_exposed_run(&mut self) -> transport::zenoh::Session {
+        self.start_automaton();
+        self.start_learner(&["--min-actors", "1"]);
+        let actor_port = free_port();
+        self.start_actor_with(0, &["--listen", &endpoint(actor_port)]);
+        assert!(
+            wait_until(Duration::from_secs(120), || metric_rows(&self.run).len()
+                >= 2),
+            "no progress:\n{}",
+            self.logs()
+        );
+        session_to(&[
+            endpoint(self.learner_port),
+            endpoint(self.automaton_port),
+            endpoint(actor_port),
+        ])
+    }
+
     pub fn start_actor(&mut self, id: u32) {
         self.start_actor_with(id, &[]);
     }

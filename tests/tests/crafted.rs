@@ -15,8 +15,7 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use e2e::{
-    Cluster, capture_batch, endpoint, latest_weights, metric_rows, non_finite_metrics, put,
-    session_to, wait_until,
+    Cluster, capture_batch, latest_weights, metric_rows, non_finite_metrics, put, wait_until,
 };
 use policy::burn::prelude::Device;
 use policy::{Method, weights};
@@ -29,24 +28,11 @@ static SERIAL: Mutex<()> = Mutex::new(());
 
 const LONG: Duration = Duration::from_secs(120);
 
-/// A cluster of the automaton service, a learner (long budget, checkpoints every 5 updates)
-/// and actor 0, listening so that the test's session reaches it; and that session.
+/// A run with a long budget and checkpoints every 5 updates ([`Cluster::start_exposed_run`]),
+/// and the test's session.
 fn start(name: &str, env: &'static str) -> (Cluster, transport::zenoh::Session) {
     let mut c = Cluster::for_env(name, 100_000, 5, env);
-    c.start_automaton();
-    c.start_learner(&["--min-actors", "1"]);
-    let actor_port = e2e::free_port();
-    c.start_actor_with(0, &["--listen", &endpoint(actor_port)]);
-    assert!(
-        wait_until(LONG, || metric_rows(&c.run).len() >= 2),
-        "no progress:\n{}",
-        c.logs()
-    );
-    let session = session_to(&[
-        endpoint(c.learner_port),
-        endpoint(c.automaton_port),
-        endpoint(actor_port),
-    ]);
+    let session = c.start_exposed_run();
     (c, session)
 }
 

@@ -10,7 +10,7 @@
 use std::sync::Mutex;
 use std::time::Duration;
 
-use e2e::{Cluster, endpoint, metric_rows, put, session_to, wait_until};
+use e2e::{Cluster, metric_rows, put, wait_until};
 use proto::wire::{self, Message, Weights};
 use transport::Keys;
 use transport::zenoh::Wait;
@@ -188,20 +188,7 @@ fn malformed_and_wrong_version_messages_are_rejected_and_counted() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // A long budget: the learner is stopped once the messages have been sent.
     let mut c = Cluster::new("garbage", 100_000, 0);
-    c.start_automaton();
-    c.start_learner(&["--min-actors", "1"]);
-    let actor_port = e2e::free_port();
-    c.start_actor_with(0, &["--listen", &endpoint(actor_port)]);
-    assert!(
-        wait_until(LONG, || metric_rows(&c.run).len() >= 2),
-        "no progress:\n{}",
-        c.logs()
-    );
-    let session = session_to(&[
-        endpoint(c.learner_port),
-        endpoint(c.automaton_port),
-        endpoint(actor_port),
-    ]);
+    let session = c.start_exposed_run();
     let keys = Keys::new("plato");
     std::thread::sleep(Duration::from_secs(1));
     let bogus_weights = Message::Weights(Weights {
