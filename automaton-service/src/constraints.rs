@@ -117,6 +117,12 @@ pub fn at_most(bdd: &mut Bdd, vars: &[u32], k: usize) -> Node {
     let mut sorted = vars.to_vec();
     sorted.sort_unstable();
     sorted.dedup();
+    // `k` comes from requests and may be any usize: when it allows every variable the
+    // constraint says nothing, and otherwise it is below the variable count, so it never
+    // sizes an allocation and `k + 1` cannot wrap.
+    if k >= sorted.len() {
+        return TRUE;
+    }
     // le[j]: at most j of the variables processed so far (a suffix of `sorted`) are true.
     let mut le: Vec<Node> = vec![TRUE; k + 1];
     for &v in sorted.iter().rev() {
@@ -169,5 +175,21 @@ mod tests {
         assert_eq!(care, TRUE);
         let f = BoolFormula::parse("a & !a").unwrap();
         assert!(care_set(&mut bdd, &atoms, &[Constraint::Formula(f)]).is_err());
+    }
+
+    #[test]
+    fn at_most_with_any_k() {
+        let mut bdd = Bdd::new();
+        let vars = [0, 1, 2, 2];
+        // k at or above the number of distinct variables allows everything, however large.
+        for k in [3, 4, 1_000_000_000_000, usize::MAX] {
+            assert_eq!(at_most(&mut bdd, &vars, k), TRUE, "k = {k}");
+        }
+        let expected = [(0, 1.0), (1, 4.0), (2, 7.0)];
+        for (k, count) in expected {
+            let n = at_most(&mut bdd, &vars, k);
+            assert_eq!(bdd.sat_count(n, 3), count, "k = {k}");
+        }
+        assert_eq!(at_most(&mut bdd, &[], 0), TRUE);
     }
 }
