@@ -13,7 +13,8 @@ use std::collections::VecDeque;
 use proto::{BoolFormula, Ltl, ParseError, Proposition};
 use rustc_hash::FxHashMap;
 
-use crate::bdd::{Bdd, FALSE, Node, TRUE};
+use crate::bdd::{Bdd, FALSE, MEMO_BYTES, Node, TRUE};
+use crate::budget::{Exceeded, Meter, metered};
 use crate::constraints::{Constraint, care_set};
 use crate::formula::Arena;
 use crate::graph::tarjan;
@@ -26,6 +27,8 @@ pub struct Options {
     /// What the environment can produce.
     pub constraints: Vec<Constraint>,
     pub limits: Limits,
+    /// The time, memory and cancellation the translation runs under (default: unlimited).
+    pub meter: Meter,
 }
 
 impl Options {
@@ -47,6 +50,8 @@ pub enum Error {
     Translate(#[from] TranslateError),
     #[error("invalid alphabet constraint: {0}")]
     Constraint(String),
+    #[error("translation {0}")]
+    Budget(#[source] Exceeded),
 }
 
 pub use proto::automaton::Component;
@@ -115,6 +120,8 @@ pub struct Ldba {
     pub(crate) care: Node,
     /// Minimised formulae by label, since sequences reuse the same sets over and over.
     pub(crate) formulas: FxHashMap<Node, BoolFormula>,
+    /// Bytes the construction charged to its meter: its working memory, estimated.
+    pub construction_bytes: usize,
 }
 
 impl Ldba {
@@ -225,9 +232,57 @@ impl Ldba {
             return f.clone();
         }
         let f = minimize(&mut self.bdd, set, self.care, &self.atoms);
+        self.bdd.meter().charge(MEMO_BYTES + formula_bytes(&f));
         self.formulas.insert(set, f.clone());
         f
     }
+
+    /// Estimated bytes the automaton holds: states, edges, labels, descriptions and its BDD
+    /// manager. What a cache of automata counts.
+    pub fn heap_bytes(&self) -> usize {
+        let states: usize = self
+            .states
+            .iter()
+            .map(|s| {
+                size_of::<State>()
+                    + s.edges.capacity() * size_of::<Edge>()
+                    + s.edges
+                        .iter()
+                        .map(|e| formula_bytes(&e.formula))
+                        .sum::<usize>()
+                    + s.epsilon.capacity() * size_of::<usize>()
+                    + s.description.capacity()
+            })
+            .sum();
+        let formulas: usize = self
+            .formulas
+            .values()
+            .map(|f| MEMO_BYTES + formula_bytes(f))
+            .sum();
+        let atoms: usize = self
+            .atoms
+            .iter()
+            .map(|p| size_of::<Proposition>() + p.name.capacity() + p.params.capacity() * 8)
+            .sum();
+        size_of::<Ldba>()
+            + self.formula.capacity()
+            + atoms
+            + states
+            + formulas
+            + self.constraints.len() * size_of::<Constraint>()
+            + self.bdd.heap_bytes()
+    }
+
+    /// Installs the meter that operations on the automaton (sequences, labels) charge;
+    /// returns the previous one.
+    pub fn set_meter(&mut self, meter: Meter) -> Meter {
+        self.bdd.set_meter(meter)
+    }
+}
+
+/// Estimated bytes a label formula holds: its nodes and their propositions.
+fn formula_bytes(f: &BoolFormula) -> usize {
+    f.size() * (size_of::<BoolFormula>() + 32)
 }
 
 /// Translates an LTL formula in Spot syntax.
@@ -236,16 +291,21 @@ pub fn translate(formula: &str, options: &Options) -> Result<Ldba, Error> {
     translate_ltl(&ltl, formula, options)
 }
 
-/// Translates a parsed formula; `text` is kept as the automaton's name.
+/// Translates a parsed formula; `text` is kept as the automaton's name. Runs under
+/// `options.meter`: a spent budget is [`Error::Budget`].
 pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, Error> {
-    let mut arena = Arena::new();
-    let phi = arena.from_ltl(ltl, false);
-    let mut tr = Translator::new(arena, options.limits);
-    let care =
-        care_set(&mut tr.bdd, &tr.arena.atoms, &options.constraints).map_err(Error::Constraint)?;
-    tr.care = care;
-    let raw = tr.build(phi)?;
-    Ok(finish(&mut tr, raw, text, options))
+    metered(|| {
+        let mut arena = Arena::new();
+        let phi = arena.from_ltl(ltl, false);
+        let mut tr = Translator::new(arena, options.limits);
+        tr.bdd.set_meter(options.meter.clone());
+        let care = care_set(&mut tr.bdd, &tr.arena.atoms, &options.constraints)
+            .map_err(Error::Constraint)?;
+        tr.care = care;
+        let raw = tr.build(phi)?;
+        Ok(finish(&mut tr, raw, text, options))
+    })
+    .map_err(Error::Budget)?
 }
 
 /// Dead-state removal, sink, bisimulation quotient, numbering and labelling.
@@ -306,6 +366,7 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
         let mut sigs: FxHashMap<Signature, usize> = FxHashMap::default();
         let mut next = vec![SINK; n];
         for &i in &live_ids {
+            tr.bdd.meter().tick();
             let mut sig: Vec<(usize, bool, Node)> = Vec::new();
             for &(t, a, l) in &edges[i] {
                 let b = block[t];
@@ -389,7 +450,7 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
             merged.push((s, false, sink_label[r]));
         }
         merged.sort_by_key(|&(t, a, _)| (t, a));
-        let state_edges = merged
+        let state_edges: Vec<Edge> = merged
             .into_iter()
             .map(|(to, accepting, label)| Edge {
                 to,
@@ -405,6 +466,12 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
         eps.sort_unstable();
         eps.dedup();
         let (component, description) = describe(tr, &raw, r);
+        tr.bdd.meter().charge(
+            size_of::<State>()
+                + description.len()
+                + state_edges_bytes(&state_edges)
+                + eps.len() * size_of::<usize>(),
+        );
         states.push(State {
             edges: state_edges,
             epsilon: eps,
@@ -482,6 +549,11 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
                 .all(|e| e.to == comp[0] && e.accepting)
     };
 
+    // The operation caches only saved time during the construction: drop them, and the
+    // translation's meter, before the automaton outlives it.
+    let mut bdd = std::mem::take(&mut tr.bdd);
+    let construction_bytes = bdd.set_meter(Meter::default()).used();
+    bdd.clear_caches();
     Ldba {
         formula: text.to_string(),
         atoms: tr.arena.atoms.clone(),
@@ -496,10 +568,18 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
         constraints: options.constraints.clone(),
         deterministic: raw.deterministic_by_construction
             || raw.epsilon.iter().all(|e| e.is_empty()),
-        bdd: tr.bdd.clone(),
+        bdd,
         care,
         formulas,
+        construction_bytes,
     }
+}
+
+fn state_edges_bytes(edges: &[Edge]) -> usize {
+    edges
+        .iter()
+        .map(|e| size_of::<Edge>() + formula_bytes(&e.formula))
+        .sum()
 }
 
 /// States from which an accepting cycle is reachable (letters and ε).

@@ -5,8 +5,20 @@
 //! identity. Variables are ordered by index: atoms come first, which lets a state's successors
 //! be read off by cutting the diagram below the atom variables ([`Bdd::cofactors_below`]).
 //! Edge labels are BDDs over the atoms alone.
+//!
+//! The manager carries a [`Meter`]: every node and cache entry is charged to it before it is
+//! created, so a request's budget stops a diagram that explodes while it is being built (see
+//! [`crate::budget`]).
 
 use rustc_hash::FxHashMap;
+
+use crate::budget::Meter;
+
+/// Estimated bytes one node keeps: its entry (12 B) and its unique-table slot (16 B and a
+/// control byte), with the slack of a vector and a hash table that double when full.
+pub const NODE_BYTES: usize = 64;
+/// Estimated bytes one operation-cache or memo entry keeps (a 16-byte slot, with slack).
+pub const MEMO_BYTES: usize = 40;
 
 /// A node of the shared diagram. [`FALSE`] and [`TRUE`] are the terminals.
 pub type Node = u32;
@@ -31,6 +43,9 @@ pub struct Bdd {
     ite_cache: FxHashMap<(Node, Node, Node), Node>,
     not_cache: FxHashMap<Node, Node>,
     isop_cache: FxHashMap<(Node, Node), (Vec<Cube>, Node)>,
+    /// Bytes the cubes in `isop_cache` hold.
+    isop_bytes: usize,
+    meter: Meter,
 }
 
 impl Default for Bdd {
@@ -61,7 +76,42 @@ impl Bdd {
             ite_cache: FxHashMap::default(),
             not_cache: FxHashMap::default(),
             isop_cache: FxHashMap::default(),
+            isop_bytes: 0,
+            meter: Meter::default(),
         }
+    }
+
+    /// Installs the meter that later operations charge; returns the previous one.
+    pub fn set_meter(&mut self, meter: Meter) -> Meter {
+        std::mem::replace(&mut self.meter, meter)
+    }
+
+    /// The meter operations charge (unlimited unless one was installed).
+    pub fn meter(&self) -> &Meter {
+        &self.meter
+    }
+
+    /// Forgets the operation caches (they only save time) and releases their memory.
+    pub fn clear_caches(&mut self) {
+        self.ite_cache = FxHashMap::default();
+        self.not_cache = FxHashMap::default();
+        self.isop_cache = FxHashMap::default();
+        self.isop_bytes = 0;
+    }
+
+    /// Estimated bytes the manager holds: nodes, unique table and caches at their capacity.
+    pub fn heap_bytes(&self) -> usize {
+        // A hash table slot is its entry and a control byte; capacity() hides the 1/8 of
+        // buckets kept free.
+        fn table<K, V>(m: &FxHashMap<K, V>) -> usize {
+            m.capacity() * (size_of::<(K, V)>() + 1) * 8 / 7
+        }
+        self.nodes.capacity() * size_of::<Entry>()
+            + table(&self.unique)
+            + table(&self.ite_cache)
+            + table(&self.not_cache)
+            + table(&self.isop_cache)
+            + self.isop_bytes
     }
 
     /// Number of nodes ever created.
@@ -102,6 +152,7 @@ impl Bdd {
         if let Some(&n) = self.unique.get(&(var, lo, hi)) {
             return n;
         }
+        self.meter.charge(NODE_BYTES);
         let n = self.nodes.len() as Node;
         self.nodes.push(Entry { var, lo, hi });
         self.unique.insert((var, lo, hi), n);
@@ -151,6 +202,7 @@ impl Bdd {
         let lo = self.ite(f0, g0, h0);
         let hi = self.ite(f1, g1, h1);
         let r = self.mk(v, lo, hi);
+        self.meter.charge(MEMO_BYTES);
         self.ite_cache.insert((f, g, h), r);
         r
     }
@@ -169,6 +221,7 @@ impl Bdd {
         let lo = self.not(e.lo);
         let hi = self.not(e.hi);
         let r = self.mk(e.var, lo, hi);
+        self.meter.charge(MEMO_BYTES);
         self.not_cache.insert(f, r);
         r
     }
@@ -243,7 +296,10 @@ impl Bdd {
         map: &mut impl FnMut(&mut Bdd, u32) -> Option<Node>,
     ) -> Node {
         let mut memo = FxHashMap::default();
-        self.compose_rec(f, map, &mut memo)
+        let r = self.compose_rec(f, map, &mut memo);
+        // The memo dies with the call; the nodes it made stay charged.
+        self.meter.release(memo.len() * MEMO_BYTES);
+        r
     }
 
     fn compose_rec(
@@ -266,6 +322,7 @@ impl Bdd {
             None => self.var(e.var),
         };
         let r = self.ite(g, hi, lo);
+        self.meter.charge(MEMO_BYTES);
         memo.insert(f, r);
         r
     }
@@ -273,7 +330,9 @@ impl Bdd {
     /// Existential quantification of every variable for which `quantify(v)` holds.
     pub fn exists(&mut self, f: Node, quantify: &impl Fn(u32) -> bool) -> Node {
         let mut memo = FxHashMap::default();
-        self.exists_rec(f, quantify, &mut memo)
+        let r = self.exists_rec(f, quantify, &mut memo);
+        self.meter.release(memo.len() * MEMO_BYTES);
+        r
     }
 
     fn exists_rec(
@@ -296,6 +355,7 @@ impl Bdd {
         } else {
             self.mk(e.var, lo, hi)
         };
+        self.meter.charge(MEMO_BYTES);
         memo.insert(f, r);
         r
     }
@@ -318,6 +378,7 @@ impl Bdd {
             if n <= TRUE || !seen.insert(n) {
                 continue;
             }
+            self.meter.tick();
             let e = self.nodes[n as usize];
             vars.insert(e.var);
             stack.push(e.lo);
@@ -336,6 +397,9 @@ impl Bdd {
         let mut memo: FxHashMap<Node, Vec<(Node, Node)>> = FxHashMap::default();
         let mut out = self.cofactors_rec(f, bound, &mut memo);
         out.sort_unstable();
+        let held: usize = memo.values().map(|v| v.len()).sum();
+        self.meter
+            .release(memo.len() * MEMO_BYTES + held * size_of::<(Node, Node)>());
         out
     }
 
@@ -363,12 +427,15 @@ impl Bdd {
         }
         for (r, label) in hi {
             let l = self.and(pv, label);
+            self.meter.tick();
             if let Some(slot) = merged.iter_mut().find(|(r2, _)| *r2 == r) {
                 slot.1 = self.or(slot.1, l);
             } else {
                 merged.push((r, l));
             }
         }
+        self.meter
+            .charge(MEMO_BYTES + merged.len() * size_of::<(Node, Node)>());
         memo.insert(f, merged.clone());
         merged
     }
@@ -378,7 +445,12 @@ impl Bdd {
     /// where some function becomes `FALSE` are dropped.
     pub fn joint_cofactors_below(&mut self, fs: &[Node], bound: u32) -> Vec<(Vec<Node>, Node)> {
         let mut memo: FxHashMap<Vec<Node>, Vec<(Vec<Node>, Node)>> = FxHashMap::default();
-        self.joint_rec(fs.to_vec(), bound, &mut memo)
+        let r = self.joint_rec(fs.to_vec(), bound, &mut memo);
+        let tuple = size_of_val(fs);
+        let held: usize = memo.values().map(|v| v.len()).sum();
+        self.meter
+            .release(memo.len() * (MEMO_BYTES + tuple) + held * (tuple + 2 * size_of::<Node>()));
+        r
     }
 
     fn joint_rec(
@@ -414,12 +486,16 @@ impl Bdd {
         }
         for (r, label) in hi {
             let l = self.and(pv, label);
+            self.meter.tick();
             if let Some(slot) = merged.iter_mut().find(|(r2, _)| *r2 == r) {
                 slot.1 = self.or(slot.1, l);
             } else {
                 merged.push((r, l));
             }
         }
+        let tuple = fs.len() * size_of::<Node>();
+        self.meter
+            .charge(MEMO_BYTES + tuple + merged.len() * (tuple + 2 * size_of::<Node>()));
         memo.insert(fs, merged.clone());
         merged
     }
@@ -427,11 +503,21 @@ impl Bdd {
     /// An irredundant sum-of-products `c` with `lower ⇒ c ⇒ upper` (Minato–Morreale ISOP).
     /// Requires `lower ⇒ upper`. Returns the cubes and their disjunction.
     pub fn isop(&mut self, lower: Node, upper: Node) -> (Vec<Cube>, Node) {
-        // Results are canonical, so the cache outlives the call.
-        let mut memo = std::mem::take(&mut self.isop_cache);
-        let r = self.isop_rec(lower, upper, &mut memo);
-        self.isop_cache = memo;
-        r
+        // Results are canonical, so the cache outlives the call. Put back before a meter
+        // stop can unwind past it: the entries are complete results either way.
+        struct Restore<'a> {
+            bdd: &'a mut Bdd,
+            memo: FxHashMap<(Node, Node), (Vec<Cube>, Node)>,
+        }
+        impl Drop for Restore<'_> {
+            fn drop(&mut self) {
+                self.bdd.isop_cache = std::mem::take(&mut self.memo);
+            }
+        }
+        let memo = std::mem::take(&mut self.isop_cache);
+        let mut restore = Restore { bdd: self, memo };
+        let Restore { bdd, memo } = &mut restore;
+        bdd.isop_rec(lower, upper, memo)
     }
 
     fn isop_rec(
@@ -477,6 +563,11 @@ impl Bdd {
         let t1 = self.and(pv, f1);
         let t = self.or(t0, t1);
         let f = self.or(t, fs);
+        let bytes = MEMO_BYTES
+            + cover.len() * size_of::<Cube>()
+            + cover.iter().map(|c| c.len()).sum::<usize>() * size_of::<(u32, bool)>();
+        self.meter.charge(bytes);
+        self.isop_bytes += bytes;
         memo.insert((l, u), (cover.clone(), f));
         (cover, f)
     }

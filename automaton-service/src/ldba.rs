@@ -23,8 +23,27 @@ use std::collections::VecDeque;
 
 use rustc_hash::{FxHashMap, FxHashSet};
 
-use crate::bdd::{Bdd, FALSE, Node, TRUE};
+use crate::bdd::{Bdd, FALSE, MEMO_BYTES, Node, TRUE};
+use crate::budget::Meter;
 use crate::formula::{Arena, F, FF, Node as N, TT};
+
+/// Estimated bytes one interned formula keeps (node, info, index entry).
+const FORMULA_BYTES: usize = 96;
+/// Estimated bytes one raw edge keeps, with vector slack.
+const EDGE_BYTES: usize = 2 * size_of::<RawEdge>();
+
+/// Estimated bytes one raw state keeps: its key twice (state list and index), its
+/// per-state vectors and an index slot.
+fn state_bytes(key: &StateKey) -> usize {
+    let pend = match key {
+        StateKey::Initial(_) => 0,
+        StateKey::Accepting(st) => st.pend.len() * size_of::<Node>(),
+    };
+    2 * (size_of::<StateKey>() + pend)
+        + 2 * size_of::<Vec<usize>>()
+        + 4 * size_of::<usize>()
+        + MEMO_BYTES
+}
 
 /// Bounds that keep one translation from running away on adversarial input.
 #[derive(Clone, Copy, Debug)]
@@ -158,6 +177,12 @@ impl Translator {
         }
     }
 
+    /// Charges the formulae interned since the arena held `before` of them.
+    fn charge_formulas(&self, before: usize) {
+        let grown = self.arena.len().saturating_sub(before);
+        self.bdd.meter().charge(grown * FORMULA_BYTES);
+    }
+
     /// The BDD variable standing for temporal formula `f` (created on first use).
     fn var(&mut self, f: F) -> Node {
         let v = match self.formula_var.get(&f) {
@@ -242,6 +267,7 @@ impl Translator {
                 self.bdd.and(ub, t)
             }
         };
+        self.bdd.meter().charge(MEMO_BYTES);
         self.unfold_memo.insert(f, r);
         r
     }
@@ -296,6 +322,7 @@ impl Translator {
             }
         }
         let s = self.bdd.compose(residual, &mut |_, v| map.get(&v).copied());
+        self.bdd.meter().charge(MEMO_BYTES);
         self.succ_memo.insert(residual, s);
         s
     }
@@ -314,6 +341,9 @@ impl Translator {
                 out.push((res, l));
             }
         }
+        self.bdd
+            .meter()
+            .charge(MEMO_BYTES + out.len() * size_of::<(Node, Node)>());
         self.cof_memo.insert(state, out.clone());
         out
     }
@@ -324,6 +354,7 @@ impl Translator {
     pub fn af_successors(&mut self, state: Node) -> Vec<(Node, Node, bool, Node)> {
         let mut out: Vec<(Node, Node, bool, Node)> = Vec::new();
         for (res, label) in self.letter_classes(state) {
+            self.bdd.meter().tick();
             let s = self.af_residual(res);
             if s == FALSE {
                 continue;
@@ -359,6 +390,7 @@ impl Translator {
     /// Whether an unfolded state is a syntactic safety formula: every temporal variable in it is
     /// a safety formula, so the state can only be left towards `ff`.
     pub fn is_safety_state(&self, state: Node) -> bool {
+        self.bdd.meter().tick();
         self.bdd.support(state).into_iter().all(|v| {
             v < self.n_atoms
                 || self
@@ -479,6 +511,10 @@ impl Translator {
         if let Some(&i) = self.guess_index.get(&g) {
             return i;
         }
+        let ids = g.y.len() + g.live.len() + g.fresh.len();
+        self.bdd
+            .meter()
+            .charge(2 * (size_of::<Guess>() + ids * size_of::<u32>()) + MEMO_BYTES);
         let i = self.guesses.len() as u32;
         self.guess_index.insert(g.clone(), i);
         self.guesses.push(g);
@@ -521,6 +557,7 @@ impl Translator {
             if !seen.insert(f) || self.arena.info(f).cosafety {
                 continue;
             }
+            self.bdd.meter().tick();
             if matches!(self.arena.node(f), N::Glob(_) | N::W(..) | N::R(..)) {
                 out.push(f);
             }
@@ -556,6 +593,9 @@ impl Translator {
             if let Some(t) = self.jump_target(q, y)
                 && !targets.contains(&t)
             {
+                self.bdd
+                    .meter()
+                    .charge(size_of::<AccState>() + t.pend.len() * size_of::<Node>());
                 targets.push(t);
             }
         }
@@ -564,6 +604,7 @@ impl Translator {
         let mut keep = vec![true; targets.len()];
         for i in 0..targets.len() {
             for j in 0..targets.len() {
+                self.bdd.meter().tick();
                 if i != j
                     && keep[j]
                     && self.bdd.implies(langs[i], langs[j])
@@ -596,8 +637,12 @@ impl Translator {
         if out.len() > self.limits.max_guesses {
             return Err(TranslateError::TooManyGuesses(self.limits.max_guesses));
         }
+        self.bdd.meter().tick();
         if i == nu.len() {
             if !y.is_empty() {
+                self.bdd
+                    .meter()
+                    .charge(size_of::<Vec<F>>() + y.len() * size_of::<F>());
                 out.push(y.clone());
             }
             return Ok(());
@@ -631,6 +676,7 @@ impl Translator {
             if !seen.insert(f) || blocked.contains(&f) {
                 continue;
             }
+            self.bdd.meter().tick();
             stack.extend(self.arena.children(f));
         }
         false
@@ -638,6 +684,13 @@ impl Translator {
 
     /// The accepting state a jump with guess `y` leads to from `q`, if the guess is consistent.
     fn jump_target(&mut self, q: Node, y: Vec<F>) -> Option<AccState> {
+        let before = self.arena.len();
+        let target = self.jump_target_uncharged(q, y);
+        self.charge_formulas(before);
+        target
+    }
+
+    fn jump_target_uncharged(&mut self, q: Node, y: Vec<F>) -> Option<AccState> {
         let yset: FxHashSet<F> = y.iter().copied().collect();
         let mut memo = FxHashMap::default();
         let mut obligations = Vec::new();
@@ -779,6 +832,7 @@ impl Translator {
                 break;
             }
         }
+        self.bdd.meter().charge(MEMO_BYTES);
         self.absorbing_memo.insert((guess, j), a);
         a
     }
@@ -807,6 +861,7 @@ impl Translator {
         }
         let mut out: Vec<(Node, AccState, bool)> = Vec::new();
         'item: while let Some((label, safety_r, cur_r, pend_r)) = work.pop() {
+            self.bdd.meter().tick();
             let safety = self.af_residual(safety_r);
             let cur = self.af_residual(cur_r);
             if safety == FALSE || cur == FALSE {
@@ -843,6 +898,9 @@ impl Translator {
                     if let Some(slot) = out.iter_mut().find(|(_, s, a)| *s == next && *a == acc) {
                         slot.0 = self.bdd.or(slot.0, label);
                     } else {
+                        self.bdd
+                            .meter()
+                            .charge(size_of::<(Node, AccState, bool)>() + k * size_of::<Node>());
                         out.push((label, next, acc));
                     }
                 }
@@ -850,6 +908,9 @@ impl Translator {
                     for (r, l) in self.letter_classes(st.pend[j]) {
                         let part = self.bdd.and(l, label);
                         if part != FALSE {
+                            self.bdd
+                                .meter()
+                                .charge(size_of::<Item>() + k * size_of::<Option<Node>>());
                             let mut pr = pend_r.clone();
                             pr[j] = Some(r);
                             work.push((part, safety_r, cur_r, pr));
@@ -895,6 +956,13 @@ impl Translator {
     /// For a conjunction of safety, co-safety and G(co-safety) formulae, the accepting state
     /// that checks it from the first position: a deterministic automaton with no guess.
     pub fn direct_start(&mut self, phi: F) -> Option<AccState> {
+        let before = self.arena.len();
+        let start = self.direct_start_uncharged(phi);
+        self.charge_formulas(before);
+        start
+    }
+
+    fn direct_start_uncharged(&mut self, phi: F) -> Option<AccState> {
         let conjuncts: Vec<F> = match self.arena.node(phi) {
             N::And(xs) => xs.to_vec(),
             _ => vec![phi],
@@ -946,7 +1014,8 @@ impl Translator {
         let mut index: FxHashMap<StateKey, usize> = FxHashMap::default();
         let mut queue: VecDeque<usize> = VecDeque::new();
         let max_states = self.limits.max_states;
-        let add = |raw: &mut Raw,
+        let add = |meter: &Meter,
+                   raw: &mut Raw,
                    index: &mut FxHashMap<StateKey, usize>,
                    queue: &mut VecDeque<usize>,
                    key: StateKey,
@@ -958,6 +1027,7 @@ impl Translator {
             if raw.states.len() >= max_states {
                 return Err(TranslateError::TooManyStates(max_states));
             }
+            meter.charge(state_bytes(&key));
             let i = raw.states.len();
             raw.states.push(key.clone());
             raw.edges.push(Vec::new());
@@ -977,6 +1047,7 @@ impl Translator {
         if let Some(start) = direct {
             raw.deterministic_by_construction = true;
             raw.initial = add(
+                self.bdd.meter(),
                 &mut raw,
                 &mut index,
                 &mut queue,
@@ -987,6 +1058,7 @@ impl Translator {
             let q0 = self.unfold(phi);
             raw.deterministic_by_construction = info.safety || info.cosafety;
             raw.initial = add(
+                self.bdd.meter(),
                 &mut raw,
                 &mut index,
                 &mut queue,
@@ -1014,6 +1086,7 @@ impl Translator {
                 let safe = self.is_safety_state(succ);
                 let origin = None;
                 let j = add(
+                    self.bdd.meter(),
                     &mut raw,
                     &mut index,
                     &mut queue,
@@ -1026,6 +1099,7 @@ impl Translator {
                 if free {
                     unblocked.insert(j);
                 }
+                self.bdd.meter().charge(EDGE_BYTES);
                 raw.edges[i].push(RawEdge {
                     label,
                     to: j,
@@ -1045,6 +1119,7 @@ impl Translator {
                 }
                 for t in self.jumps(q)? {
                     let j = add(
+                        self.bdd.meter(),
                         &mut raw,
                         &mut index,
                         &mut queue,
@@ -1052,6 +1127,7 @@ impl Translator {
                         None,
                     )?;
                     if !raw.epsilon[i].contains(&j) {
+                        self.bdd.meter().charge(2 * size_of::<usize>());
                         raw.epsilon[i].push(j);
                     }
                 }
@@ -1064,12 +1140,14 @@ impl Translator {
             };
             for (label, next, acc) in self.acc_successors(&st) {
                 let j = add(
+                    self.bdd.meter(),
                     &mut raw,
                     &mut index,
                     &mut queue,
                     StateKey::Accepting(next),
                     None,
                 )?;
+                self.bdd.meter().charge(EDGE_BYTES);
                 raw.edges[i].push(RawEdge {
                     label,
                     to: j,

@@ -11,12 +11,16 @@
 //! - [`sequences`]: reach-avoid sequences from any state (the paper's Algorithm 1);
 //! - [`minimize`]: small Boolean formulae for edge labels;
 //! - [`output`]: HOA, DOT and JSON;
-//! - [`semantics`]: exact LTL semantics on lasso words, the reference the tests check against.
+//! - [`semantics`]: exact LTL semantics on lasso words, the reference the tests check against;
+//! - [`budget`]: per-request time and memory budgets, checked inside the construction;
+//! - [`alloc`]: a counting global allocator, for the service's heap bound.
 //!
 //! Over zenoh: [`service`] answers LDBA and sequence queries, [`client`] asks them.
 
+pub mod alloc;
 pub mod automaton;
 pub mod bdd;
+pub mod budget;
 pub mod client;
 pub mod constraints;
 pub mod formula;
@@ -31,6 +35,7 @@ pub mod service;
 pub use automaton::{
     Component, Edge, Error, Ldba, Options, OutsideAlphabet, State, Step, translate, translate_ltl,
 };
+pub use budget::{Budget, Exceeded, Meter};
 pub use constraints::Constraint;
 pub use ldba::Limits;
 pub use sequences::{PathSequence, SequenceOptions, sequences};
