@@ -11,12 +11,32 @@
 //! The loop of a lasso is unrolled until it has made `k` accepting visits (`k = 2` by
 //! default); finite specifications end where they reach their accepting sink. Paths whose
 //! reach sets contain those of a shorter path in order are pruned as dominated.
+//!
+//! The search ticks the automaton's meter (see [`crate::budget`]) at every move and step, so a
+//! budget bounds it where the automaton has one installed.
 
 use proto::{BoolFormula, ReachAvoid, Sequence};
 use serde::Serialize;
 
 use crate::automaton::Ldba;
 use crate::bdd::{FALSE, Node};
+
+/// Most accepting visits an unrolled loop may be asked to make: each visit repeats the cycle,
+/// so the output grows with it, and the policy reads a handful at most.
+pub const MAX_LOOPS: usize = 16;
+/// Most complete paths one search may be asked for.
+pub const MAX_PATHS: usize = 4096;
+/// Longest simple path one search may be asked to explore.
+pub const MAX_DEPTH: usize = 256;
+
+/// A [`SequenceOptions`] field outside its allowed range.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{name} must be between 1 and {max}, got {value}")]
+pub struct OutOfRange {
+    pub name: &'static str,
+    pub value: usize,
+    pub max: usize,
+}
 
 /// Knobs of the search.
 #[derive(Clone, Copy, Debug)]
@@ -36,6 +56,23 @@ impl Default for SequenceOptions {
             max_paths: 256,
             max_depth: 64,
         }
+    }
+}
+
+impl SequenceOptions {
+    /// Checks every field against its maximum ([`MAX_LOOPS`], [`MAX_PATHS`], [`MAX_DEPTH`]),
+    /// so that a caller's numbers cannot make one search unbounded.
+    pub fn validate(&self) -> Result<(), OutOfRange> {
+        for (name, value, max) in [
+            ("loops", self.loops, MAX_LOOPS),
+            ("max_paths", self.max_paths, MAX_PATHS),
+            ("max_depth", self.max_depth, MAX_DEPTH),
+        ] {
+            if value == 0 || value > max {
+                return Err(OutOfRange { name, value, max });
+            }
+        }
+        Ok(())
     }
 }
 
@@ -120,6 +157,7 @@ fn dfs(
         if *budget == 0 {
             break;
         }
+        ldba.bdd.meter().tick();
         let mut add_avoid = |_: &mut Ldba, label: Option<Node>| {
             if let Some(l) = label {
                 rejected.push((to, l));
@@ -172,6 +210,9 @@ fn dfs(
             yielding.push(to);
         }
         for mut f in below {
+            ldba.bdd
+                .meter()
+                .charge(size_of::<(usize, Transition, Node)>());
             f.steps.insert(0, (q, t, FALSE));
             local.push(f);
         }
@@ -206,6 +247,9 @@ fn unroll(ldba: &mut Ldba, f: Found, opts: &SequenceOptions) -> PathSequence {
         let mut visits = 0;
         'unroll: loop {
             for &s in cycle {
+                ldba.bdd
+                    .meter()
+                    .charge(size_of::<(usize, Transition, Node)>());
                 steps.push(s);
                 if accepting_of(ldba, s.0, s.1) {
                     visits += 1;
@@ -277,6 +321,7 @@ fn prune_dominated(ldba: &mut Ldba, seqs: Vec<PathSequence>) -> Vec<PathSequence
     let mut keep = vec![true; seqs.len()];
     for i in 0..seqs.len() {
         for j in 0..seqs.len() {
+            ldba.bdd.meter().tick();
             if i == j || !keep[j] || sets[j].len() >= sets[i].len() {
                 continue;
             }
