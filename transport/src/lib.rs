@@ -6,7 +6,8 @@
 //!   `--prefix`), and [`open`];
 //! - [`Reliable`]: publishing with `CongestionControl::Block`, since the default `Drop`
 //!   silently loses large messages;
-//! - [`Counters`]: what a service rejected, for logs and tests.
+//! - [`Counters`]: what a service rejected, for logs and tests;
+//! - [`Abbrev`]: request text (formulae, decoder messages) shortened for logs.
 //!
 //! Sessions are used synchronously (`zenoh::Wait`): the training loops are CPU-bound and
 //! single-threaded, and zenoh runs its own runtime underneath.
@@ -148,7 +149,9 @@ impl Counters {
             }
             e => {
                 self.malformed.fetch_add(1, Ordering::Relaxed);
-                tracing::warn!("rejected a malformed {what}: {e}");
+                // Decoder messages can quote the offending input, which a client controls.
+                let text = e.to_string();
+                tracing::warn!("rejected a malformed {what}: {}", Abbrev::new(&text));
             }
         }
     }
@@ -188,6 +191,37 @@ impl Backoff {
     }
 }
 
+/// Text that came from a client, shortened for a log line: at most [`Abbrev::CHARS`]
+/// characters, then `… (N bytes)`, so a 10 MB formula costs a log line, not 10 MB of log.
+#[derive(Clone, Copy, Debug)]
+pub struct Abbrev<'a> {
+    text: &'a str,
+    chars: usize,
+}
+
+impl<'a> Abbrev<'a> {
+    /// Characters shown by default.
+    pub const CHARS: usize = 200;
+
+    pub fn new(text: &'a str) -> Self {
+        Abbrev::with_chars(text, Abbrev::CHARS)
+    }
+
+    /// Shows at most `chars` characters.
+    pub fn with_chars(text: &'a str, chars: usize) -> Self {
+        Abbrev { text, chars }
+    }
+}
+
+impl std::fmt::Display for Abbrev<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.text.char_indices().nth(self.chars) {
+            None => f.write_str(self.text),
+            Some((cut, _)) => write!(f, "{}… ({} bytes)", &self.text[..cut], self.text.len()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -208,5 +242,15 @@ mod tests {
             ..ConnectArgs::default()
         };
         assert!(bad.zenoh_config().is_err());
+    }
+
+    #[test]
+    fn long_text_is_cut_at_a_character_boundary() {
+        assert_eq!(Abbrev::new("F a").to_string(), "F a");
+        let long = "é".repeat(300);
+        let shown = Abbrev::with_chars(&long, 10).to_string();
+        assert_eq!(shown, format!("{}… (600 bytes)", "é".repeat(10)));
+        let exact = "x".repeat(Abbrev::CHARS);
+        assert_eq!(Abbrev::new(&exact).to_string(), exact);
     }
 }
