@@ -239,31 +239,41 @@ impl Meter {
     /// Unwinds with [`Exceeded`] if the flag is raised, the deadline has passed or the process
     /// heap is above its bound.
     pub fn check(&self) {
-        if self
-            .cancel
-            .as_ref()
-            .is_some_and(|c| c.load(Ordering::Relaxed))
-        {
-            self.stop(Overrun::Cancelled);
-        }
-        if self.deadline.is_some_and(|d| Instant::now() >= d) {
-            self.stop(Overrun::Time);
-        }
-        if let Some(limit) = self.heap_limit
-            && let Some(heap) = crate::alloc::heap_bytes()
-            && heap > limit
-        {
-            self.stop(Overrun::ProcessMemory { heap, limit });
+        if let Some(e) = self.stopped() {
+            resume_unwind(Box::new(e));
         }
     }
 
-    fn stop(&self, overrun: Overrun) -> ! {
-        resume_unwind(Box::new(Exceeded {
+    /// What [`Meter::check`] would unwind with, for code that waits rather than computes.
+    pub fn stopped(&self) -> Option<Exceeded> {
+        let cancelled = self
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed));
+        let overrun = if cancelled {
+            Overrun::Cancelled
+        } else if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            Overrun::Time
+        } else {
+            match (self.heap_limit, crate::alloc::heap_bytes()) {
+                (Some(limit), Some(heap)) if heap > limit => Overrun::ProcessMemory { heap, limit },
+                _ => return None,
+            }
+        };
+        Some(self.exceeded(overrun))
+    }
+
+    fn exceeded(&self, overrun: Overrun) -> Exceeded {
+        Exceeded {
             budget: self.budget,
             overrun,
             elapsed: self.started.elapsed(),
             used: self.used(),
-        }))
+        }
+    }
+
+    fn stop(&self, overrun: Overrun) -> ! {
+        resume_unwind(Box::new(self.exceeded(overrun)))
     }
 }
 

@@ -3,19 +3,28 @@
 //! ```text
 //! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] 'FORMULA'
 //! automaton-service sequences 'FORMULA' [--state N] [--exclusive]
-//! automaton-service serve [--connect E] [--listen E] [--config F] [--prefix P] [--cache N] [--workers N]
+//! automaton-service serve [--connect E] [--listen E] [--config F] [--prefix P] [--workers N]
+//!     [--max-memory 1GB] [--request-time 2s] [--request-memory M] [--cache N] [--cache-memory M]
 //! ```
 //! Bad input prints a message on stderr and exits non-zero. `serve` answers queries over zenoh
-//! (see `deploy/AUTOMATON_API.md`) until SIGINT or SIGTERM, then exits 0.
+//! (see `deploy/AUTOMATON_API.md`) until SIGINT or SIGTERM, then cancels what is in flight and
+//! exits 0.
 
 use std::io::Write;
 use std::process::ExitCode;
+use std::time::Duration;
 
+use automaton_service::alloc::CountingAllocator;
+use automaton_service::budget::{parse_bytes, parse_duration};
 use automaton_service::output::{dot, hoa, json};
 use automaton_service::service::{AutomatonService, ServiceConfig};
 use automaton_service::{Constraint, Error, Ldba, Options, SequenceOptions, translate};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use proto::BoolFormula;
+
+// Counts the heap, so that `serve --max-memory` can stop work before the heap passes it.
+#[global_allocator]
+static ALLOC: CountingAllocator = CountingAllocator;
 
 #[derive(Parser)]
 #[command(
@@ -46,10 +55,10 @@ enum Command {
         /// The state to start from (default: the initial state).
         #[arg(long)]
         state: Option<usize>,
-        /// Accepting visits the unrolled loop makes.
+        /// Accepting visits the unrolled loop makes (1 to 16).
         #[arg(long, default_value_t = 2)]
         loops: usize,
-        /// Stop after this many paths.
+        /// Stop after this many paths (1 to 4096).
         #[arg(long, default_value_t = 256)]
         max_paths: usize,
         #[command(flatten)]
@@ -59,13 +68,52 @@ enum Command {
     Serve {
         #[command(flatten)]
         connect: transport::ConnectArgs,
-        /// Translated formulae kept in the cache.
-        #[arg(long, default_value_t = 256)]
-        cache: usize,
-        /// Worker threads answering queries.
-        #[arg(long, default_value_t = 2)]
-        workers: usize,
+        #[command(flatten)]
+        limits: ServeLimits,
     },
+}
+
+/// How much `serve` may use.
+#[derive(Args)]
+struct ServeLimits {
+    /// Worker threads answering queries (besides one thread for probes).
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// Bound on the process heap, e.g. 1GB (1 GB = 2^30 bytes). The memory plan (workers ×
+    /// request memory, probe, cache, queue) must fit in 7/8 of it, and work stops with an
+    /// error when the heap reaches it.
+    #[arg(long, default_value = "1GB", value_parser = parse_bytes)]
+    max_memory: usize,
+    /// Time one request may take from its arrival to its reply, e.g. 2s or 500ms.
+    #[arg(long, default_value = "2s", value_parser = parse_duration)]
+    request_time: Duration,
+    /// Memory one request may use (estimated), e.g. 256MB [default: what --max-memory
+    /// leaves per worker, at most 256MB].
+    #[arg(long, value_parser = parse_bytes)]
+    request_memory: Option<usize>,
+    /// Translated formulae kept in the cache.
+    #[arg(long, default_value_t = 4096)]
+    cache: usize,
+    /// Bytes the cache may hold (estimated) [default: --max-memory / 8].
+    #[arg(long, value_parser = parse_bytes)]
+    cache_memory: Option<usize>,
+}
+
+impl ServeLimits {
+    fn config(&self) -> ServiceConfig {
+        let mut config = ServiceConfig::with_memory(self.max_memory, self.workers);
+        config.cache_capacity = self.cache;
+        config.request_budget.time = self.request_time;
+        config.probe_budget.time = config.probe_budget.time.min(self.request_time);
+        if let Some(m) = self.request_memory {
+            config.request_budget.memory = m;
+            config.probe_budget.memory = config.probe_budget.memory.min(m);
+        }
+        if let Some(m) = self.cache_memory {
+            config.cache_memory = m;
+        }
+        config
+    }
 }
 
 #[derive(Args)]
@@ -141,19 +189,17 @@ fn run(cli: Cli) -> Result<String, String> {
                 max_paths,
                 ..SequenceOptions::default()
             };
+            opts.validate()
+                .map_err(|e| format!("--{}: {e}", e.name.replace('_', "-")))?;
             let j = json::sequences_json(&mut ldba, q, &opts);
             Ok(serde_json::to_string_pretty(&j).map_err(|e| e.to_string())? + "\n")
         }
-        Command::Serve {
-            connect,
-            cache,
-            workers,
-        } => serve(&connect, cache, workers).map(|()| String::new()),
+        Command::Serve { connect, limits } => serve(&connect, &limits).map(|()| String::new()),
     }
 }
 
 /// Runs the query service until SIGINT or SIGTERM.
-fn serve(connect: &transport::ConnectArgs, cache: usize, workers: usize) -> Result<(), String> {
+fn serve(connect: &transport::ConnectArgs, limits: &ServeLimits) -> Result<(), String> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     use tracing_subscriber::EnvFilter;
     use transport::zenoh::Wait;
@@ -169,22 +215,28 @@ fn serve(connect: &transport::ConnectArgs, cache: usize, workers: usize) -> Resu
     let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
         .map_err(|e| format!("installing signal handlers: {e}"))?;
     let session = transport::open(connect).map_err(|e| e.to_string())?;
-    let config = ServiceConfig {
-        cache_capacity: cache,
-        workers,
-        ..ServiceConfig::default()
-    };
-    let service =
-        AutomatonService::start(&session, &connect.keys(), config).map_err(|e| e.to_string())?;
+    let mut service = AutomatonService::start(&session, &connect.keys(), limits.config())
+        .map_err(|e| e.to_string())?;
     let signal = signals.forever().next();
     tracing::info!(?signal, "shutting down");
-    let stats = service.stats();
-    service.shutdown();
+    // Shutting down cancels in-flight work, so it takes milliseconds; a second signal ends
+    // the process at once should it ever hang.
+    std::thread::spawn(move || {
+        if signals.forever().next().is_some() {
+            std::process::exit(1);
+        }
+    });
+    let stats = service.stop();
+    // The cache can hold millions of small allocations, and freeing them one by one would
+    // delay the exit by a second; the process is ending, so the OS takes them back.
+    std::mem::forget(service);
     tracing::info!(
         requests = stats.requests,
         errors = stats.errors,
         cache_hits = stats.cache_hits,
         cache_misses = stats.cache_misses,
+        budget_exceeded = stats.budget_exceeded,
+        cancelled = stats.cancelled,
         "automaton service stopped"
     );
     if let Err(e) = session.close().wait() {

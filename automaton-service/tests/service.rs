@@ -382,13 +382,8 @@ fn foreign_envelopes_are_answered_and_counted() {
 
 #[test]
 fn concurrent_clients_get_their_own_answers() {
-    let t = setup(
-        "t_concurrent",
-        ServiceConfig {
-            workers: 4,
-            ..ServiceConfig::default()
-        },
-    );
+    // Four workers within the default 1 GB: each gets a quarter of what two would.
+    let t = setup("t_concurrent", ServiceConfig::with_memory(1 << 30, 4));
     let formulas = [
         "F (pos0 & F (pos1 & F pos2))".to_string(),
         phi("phi8"),
@@ -555,4 +550,204 @@ fn the_serve_command_answers_and_stops_on_sigterm() {
     };
     assert!(status.success(), "{status:?}");
     let _ = session.close().wait();
+}
+
+/// `p0 U (p1 U (… pn))` over atoms named `{prefix}i`: its states' BDDs explode, so it runs
+/// until its budget stops it.
+fn nested_until(prefix: &str, n: usize) -> String {
+    let mut f = format!("{prefix}{n}");
+    for i in (0..n).rev() {
+        f = format!("{prefix}{i} U ({f})");
+    }
+    f
+}
+
+/// Sends a JSON query without waiting for its reply.
+fn send_json(
+    session: &zenoh::Session,
+    key: &str,
+    formula: &str,
+) -> zenoh::handlers::FifoChannelHandler<zenoh::query::Reply> {
+    let body = serde_json::json!({ "formula": formula }).to_string();
+    session
+        .get(key)
+        .payload(body)
+        .encoding(Encoding::APPLICATION_JSON)
+        .timeout(Duration::from_secs(30))
+        .wait()
+        .expect("get")
+}
+
+/// The error text of a reply that must be an error.
+fn reply_error(reply: zenoh::query::Reply) -> String {
+    match reply.into_result() {
+        Ok(s) => panic!(
+            "expected an error, got {}",
+            String::from_utf8_lossy(&s.payload().to_bytes())
+        ),
+        Err(e) => json_error(&e.payload().to_bytes()),
+    }
+}
+
+fn budget_config(time: Duration, memory: usize) -> ServiceConfig {
+    let mut config = ServiceConfig::with_memory(1 << 30, 1);
+    config.request_budget = automaton_service::Budget { time, memory };
+    config
+}
+
+#[test]
+fn a_cheap_query_is_answered_while_expensive_ones_wait() {
+    let t = setup("t_fair", budget_config(Duration::from_secs(3), 64 << 20));
+    let expensive: Vec<_> = (0..20)
+        .map(|i| {
+            send_json(
+                &t.session,
+                &t.keys.ldba(),
+                &nested_until(&format!("e{i}_"), 30),
+            )
+        })
+        .collect();
+    // Let the service pick them up.
+    std::thread::sleep(Duration::from_millis(50));
+    let cheap = request("F (c0 & F c1) & G !c2");
+    assert_eq!(
+        t.client.ldba(&cheap).expect("the cheap query"),
+        local_ldba(&cheap)
+    );
+    let answered_first = expensive
+        .iter()
+        .filter(|r| matches!(r.try_recv(), Ok(Some(_))))
+        .count();
+    // First in, first out, the cheap query was answered after all 20.
+    assert!(
+        answered_first < expensive.len() / 2,
+        "{answered_first} expensive queries were answered before the cheap one"
+    );
+    for r in expensive {
+        let error = reply_error(r.recv().expect("a reply"));
+        assert!(
+            error.contains("budget of 3 s / 64 MB"),
+            "an expensive query should run out of its budget: {error}"
+        );
+    }
+    let s = t.service.stats();
+    assert_eq!(s.budget_exceeded, 20, "{s:?}");
+    assert!(s.demoted >= 1, "the probes ran out: {s:?}");
+    assert_eq!(s.ok, 1, "{s:?}");
+}
+
+#[test]
+fn a_flood_is_refused_as_overloaded_and_the_service_keeps_serving() {
+    let mut config = budget_config(Duration::from_millis(500), 64 << 20);
+    config.queue_capacity = 4;
+    let t = setup("t_flood", config);
+    let flood: Vec<_> = (0..40)
+        .map(|i| {
+            send_json(
+                &t.session,
+                &t.keys.ldba(),
+                &nested_until(&format!("f{i}_"), 30),
+            )
+        })
+        .collect();
+    let errors: Vec<String> = flood
+        .into_iter()
+        .map(|r| reply_error(r.recv().expect("a reply")))
+        .collect();
+    let overloaded = errors
+        .iter()
+        .filter(|e| e.as_str() == "the automaton service is overloaded; try again")
+        .count();
+    assert!(overloaded >= 1, "{errors:?}");
+    assert!(
+        errors
+            .iter()
+            .all(|e| e.contains("overloaded") || e.contains("budget of 500 ms")),
+        "{errors:?}"
+    );
+    let r = request("G (a -> F b)");
+    assert_eq!(t.client.ldba(&r).expect("served"), local_ldba(&r));
+    assert_eq!(t.service.stats().busy, overloaded as u64);
+}
+
+fn wait_for_exit(child: &mut std::process::Child, within: Duration) -> std::process::ExitStatus {
+    let deadline = Instant::now() + within;
+    loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            return status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("the process did not exit within {within:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn sigterm_cancels_a_translation_in_flight() {
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let bin = env!("CARGO_BIN_EXE_automaton-service");
+    let mut child = Command::new(bin)
+        .args(["serve", "--listen", &endpoint, "--prefix", "t_term"])
+        .args(["--request-time", "60s"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("serve starts");
+    let session =
+        transport::open(&connect_args("t_term", vec![endpoint.clone()], vec![])).expect("session");
+    let keys = Keys::new("t_term");
+    let client = AutomatonClient::new(session.clone(), keys.clone(), TIMEOUT);
+    client
+        .wait_for_service(Duration::from_secs(15))
+        .expect("the service becomes visible");
+    // Slow but within 256 MB: runs for its whole 60 s budget.
+    let slow = (0..8)
+        .map(|i| format!("(G F a{i} -> G F b{i})"))
+        .collect::<Vec<_>>()
+        .join(" & ");
+    let in_flight = send_json(&session, &keys.ldba(), &slow);
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        matches!(in_flight.try_recv(), Ok(None)),
+        "still translating"
+    );
+
+    let start = Instant::now();
+    kill("-TERM", child.id());
+    let status = wait_for_exit(&mut child, Duration::from_secs(10));
+    let took = start.elapsed();
+    assert!(status.success(), "{status:?}");
+    eprintln!("serve exited {took:?} after SIGTERM");
+    let error = reply_error(in_flight.recv().expect("a reply before the exit"));
+    assert!(error.contains("shutting down"), "{error}");
+    let _ = session.close().wait();
+}
+
+#[test]
+fn the_cli_refuses_unbounded_options() {
+    let bin = env!("CARGO_BIN_EXE_automaton-service");
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["sequences", "--loops", "10000000", "F a"],
+            "--loops: loops must be between 1 and 16, got 10000000",
+        ),
+        (
+            &["sequences", "--max-paths", "0", "F a"],
+            "--max-paths: max_paths must be between 1 and 4096, got 0",
+        ),
+        (
+            &["serve", "--workers", "8", "--request-memory", "256MB"],
+            "the memory plan needs",
+        ),
+        (&["serve", "--max-memory", "lots"], "'lots' is not a size"),
+    ];
+    for (args, needle) in cases {
+        let out = Command::new(bin).args(args).output().expect("runs");
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+    }
 }
