@@ -151,6 +151,39 @@ fn rss(pid: u32) -> (usize, usize) {
     (field("VmRSS:"), field("VmHWM:"))
 }
 
+/// The highest resident memory of a process, sampled every 5 ms on a thread.
+struct PeakRss {
+    sampling: Arc<AtomicBool>,
+    peak: Arc<AtomicU64>,
+    thread: std::thread::JoinHandle<()>,
+}
+
+impl PeakRss {
+    fn sample(pid: u32) -> PeakRss {
+        let sampling = Arc::new(AtomicBool::new(true));
+        let peak = Arc::new(AtomicU64::new(0));
+        let (s, p) = (Arc::clone(&sampling), Arc::clone(&peak));
+        let thread = std::thread::spawn(move || {
+            while s.load(Ordering::Relaxed) {
+                p.fetch_max(rss(pid).0 as u64, Ordering::Relaxed);
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        });
+        PeakRss {
+            sampling,
+            peak,
+            thread,
+        }
+    }
+
+    /// Stops sampling; the peak in bytes.
+    fn stop(self) -> usize {
+        self.sampling.store(false, Ordering::Relaxed);
+        let _ = self.thread.join();
+        self.peak.load(Ordering::Relaxed) as usize
+    }
+}
+
 struct Server {
     child: Child,
     session: zenoh::Session,
@@ -291,17 +324,7 @@ fn service() {
 
     // 2. 200 expensive queued, cheap ones meanwhile.
     println!("\n2. 200 expensive queries queued, then cheap ones (new formulae) every 20 ms");
-    let sampling = Arc::new(AtomicBool::new(true));
-    let peak_rss = Arc::new(AtomicU64::new(0));
-    let sampler = {
-        let (sampling, peak_rss) = (Arc::clone(&sampling), Arc::clone(&peak_rss));
-        std::thread::spawn(move || {
-            while sampling.load(Ordering::Relaxed) {
-                peak_rss.fetch_max(rss(pid).0 as u64, Ordering::Relaxed);
-                std::thread::sleep(Duration::from_millis(5));
-            }
-        })
-    };
+    let sampler = PeakRss::sample(pid);
     let load_start = Instant::now();
     let queued: Vec<_> = (0..200).map(|i| server.ldba(&expensive(i))).collect();
     let mut latencies = Vec::new();
@@ -338,8 +361,7 @@ fn service() {
         };
         *kinds.entry(kind).or_default() += 1;
     }
-    sampling.store(false, Ordering::Relaxed);
-    let _ = sampler.join();
+    let peak_rss = sampler.stop();
     // Latencies while most of the 200 were still unanswered.
     let mut busy: Vec<f64> = latencies
         .iter()
@@ -372,24 +394,14 @@ fn service() {
     );
     println!(
         "  peak resident during the load {} (VmHWM {})",
-        Bytes(peak_rss.load(Ordering::Relaxed) as usize),
+        Bytes(peak_rss),
         Bytes(rss(pid).1)
     );
 
     // 2b. The heaviest case for memory: both workers on requests that fill their budget.
     println!("\n2b. 20 memory-heavy queries at once (p0 U (… p30) over fresh atoms)");
     let heavy_start = Instant::now();
-    let sampling = Arc::new(AtomicBool::new(true));
-    let peak_rss = Arc::new(AtomicU64::new(0));
-    let sampler = {
-        let (sampling, peak_rss) = (Arc::clone(&sampling), Arc::clone(&peak_rss));
-        std::thread::spawn(move || {
-            while sampling.load(Ordering::Relaxed) {
-                peak_rss.fetch_max(rss(pid).0 as u64, Ordering::Relaxed);
-                std::thread::sleep(Duration::from_millis(5));
-            }
-        })
-    };
+    let sampler = PeakRss::sample(pid);
     let heavy: Vec<_> = (0..20)
         .map(|i| server.ldba(&nested_until(&format!("h{i}_"), 30)))
         .collect();
@@ -405,12 +417,11 @@ fn service() {
             .collect();
         *kinds.entry(kind).or_default() += 1;
     }
-    sampling.store(false, Ordering::Relaxed);
-    let _ = sampler.join();
+    let peak_rss = sampler.stop();
     println!(
         "  {:.2} s; {kinds:?}; peak resident {}",
         heavy_start.elapsed().as_secs_f64(),
-        Bytes(peak_rss.load(Ordering::Relaxed) as usize)
+        Bytes(peak_rss)
     );
 
     // 3. 5,000 distinct formulae.

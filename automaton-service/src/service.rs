@@ -1037,31 +1037,23 @@ impl Lanes {
         }
     }
 
-    /// Queues a new query for its probe, or gives it back with the reason it cannot wait.
-    fn push_probe(&self, job: Job) -> Result<(), Box<(Job, RequestError)>> {
+    /// Queues a job on `lane`, or gives it back with the reason it cannot wait. New queries
+    /// go to the probe lane within the bounds; a query whose probe ran out was admitted
+    /// already, so the bounds do not refuse its move to the full lane.
+    fn push(&self, job: Job, lane: Lane) -> Result<(), Box<(Job, RequestError)>> {
         let mut q = lock(&self.queue);
         if q.stopping {
             return Err(Box::new((job, RequestError::ShuttingDown)));
         }
-        if q.len() >= self.capacity || q.bytes + job.bytes > self.max_bytes {
+        let full = q.len() >= self.capacity || q.bytes + job.bytes > self.max_bytes;
+        if lane == Lane::Probe && full {
             return Err(Box::new((job, RequestError::Overloaded)));
         }
         q.bytes += job.bytes;
-        q.probe.push_back(job);
-        drop(q);
-        self.changed.notify_all();
-        Ok(())
-    }
-
-    /// Moves a query whose probe ran out to the full lane. It was admitted, so the bounds
-    /// do not refuse it; only shutting down does.
-    fn demote(&self, job: Job) -> Result<(), Box<(Job, RequestError)>> {
-        let mut q = lock(&self.queue);
-        if q.stopping {
-            return Err(Box::new((job, RequestError::ShuttingDown)));
+        match lane {
+            Lane::Probe => q.probe.push_back(job),
+            Lane::Full => q.full.push_back(job),
         }
-        q.bytes += job.bytes;
-        q.full.push_back(job);
         drop(q);
         self.changed.notify_all();
         Ok(())
@@ -1302,7 +1294,7 @@ fn on_query(engine: &Engine, lanes: &Lanes, kind: QueryKind, query: Query) {
     };
     let size = query.payload().map_or(0, |p| p.len());
     let bytes = 2 * size + size_of::<Job>() + size_of::<Work>();
-    if let Err(refused) = lanes.push_probe(Job { work, query, bytes }) {
+    if let Err(refused) = lanes.push(Job { work, query, bytes }, Lane::Probe) {
         let (job, e) = *refused;
         if matches!(e, RequestError::Overloaded) {
             tracing::warn!(
@@ -1334,7 +1326,7 @@ fn serve_lanes(engine: &Engine, lanes: &Lanes, probes_only: bool) {
                 {
                     bump(&engine.stats.demoted);
                     tracing::debug!(id = work.id, "probe ran out; to the full lane");
-                    match lanes.demote(Job { work, query, bytes }) {
+                    match lanes.push(Job { work, query, bytes }, Lane::Full) {
                         Ok(()) => continue,
                         Err(refused) => {
                             let (job, e) = *refused;

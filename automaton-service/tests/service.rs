@@ -496,31 +496,52 @@ fn kill(signal: &str, pid: u32) {
     assert!(status.success());
 }
 
-#[test]
-fn the_serve_command_answers_and_stops_on_sigterm() {
+/// `automaton-service serve` on a free port of 127.0.0.1 under `prefix`, and a client that
+/// sees it.
+struct Served {
+    child: std::process::Child,
+    port: u16,
+    session: zenoh::Session,
+    client: AutomatonClient,
+    keys: Keys,
+}
+
+fn spawn_serve(prefix: &str, extra: &[&str]) -> Served {
     let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let bin = env!("CARGO_BIN_EXE_automaton-service");
-    let mut child = Command::new(bin)
-        .args([
-            "serve",
-            "--listen",
-            &endpoint,
-            "--prefix",
-            "t_serve",
-            "--workers",
-            "1",
-        ])
+    let child = Command::new(env!("CARGO_BIN_EXE_automaton-service"))
+        .args(["serve", "--listen", &endpoint, "--prefix", prefix])
+        .args(extra)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .expect("serve starts");
-    let session =
-        transport::open(&connect_args("t_serve", vec![endpoint.clone()], vec![])).expect("session");
-    let client = AutomatonClient::new(session.clone(), Keys::new("t_serve"), TIMEOUT);
+    let session = transport::open(&connect_args(prefix, vec![endpoint], vec![])).expect("session");
+    let keys = Keys::new(prefix);
+    let client = AutomatonClient::new(session.clone(), keys.clone(), TIMEOUT);
     client
         .wait_for_service(Duration::from_secs(15))
         .expect("the service becomes visible");
+    Served {
+        child,
+        port,
+        session,
+        client,
+        keys,
+    }
+}
+
+#[test]
+fn the_serve_command_answers_and_stops_on_sigterm() {
+    let Served {
+        mut child,
+        port,
+        session,
+        client,
+        ..
+    } = spawn_serve("t_serve", &["--workers", "1"]);
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let bin = env!("CARGO_BIN_EXE_automaton-service");
     let r = request("F a & G !b");
     assert_eq!(client.ldba(&r).expect("ldba"), local_ldba(&r));
 
@@ -537,17 +558,7 @@ fn the_serve_command_answers_and_stops_on_sigterm() {
     );
 
     kill("-TERM", child.id());
-    let deadline = Instant::now() + Duration::from_secs(10);
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("wait") {
-            break status;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("serve did not stop on SIGTERM");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let status = wait_for_exit(&mut child, Duration::from_secs(10));
     assert!(status.success(), "{status:?}");
     let _ = session.close().wait();
 }
@@ -589,6 +600,20 @@ fn reply_error(reply: zenoh::query::Reply) -> String {
     }
 }
 
+/// Sends `n` LDBA queries of `nested_until` over atoms tagged `tag`, without waiting.
+fn send_expensive(
+    t: &Setup,
+    tag: &str,
+    n: usize,
+) -> Vec<zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>> {
+    (0..n)
+        .map(|i| {
+            let formula = nested_until(&format!("{tag}{i}_"), 30);
+            send_json(&t.session, &t.keys.ldba(), &formula)
+        })
+        .collect()
+}
+
 fn budget_config(time: Duration, memory: usize) -> ServiceConfig {
     let mut config = ServiceConfig::with_memory(1 << 30, 1);
     config.request_budget = automaton_service::Budget { time, memory };
@@ -598,15 +623,7 @@ fn budget_config(time: Duration, memory: usize) -> ServiceConfig {
 #[test]
 fn a_cheap_query_is_answered_while_expensive_ones_wait() {
     let t = setup("t_fair", budget_config(Duration::from_secs(3), 64 << 20));
-    let expensive: Vec<_> = (0..20)
-        .map(|i| {
-            send_json(
-                &t.session,
-                &t.keys.ldba(),
-                &nested_until(&format!("e{i}_"), 30),
-            )
-        })
-        .collect();
+    let expensive = send_expensive(&t, "e", 20);
     // Let the service pick them up.
     std::thread::sleep(Duration::from_millis(50));
     let cheap = request("F (c0 & F c1) & G !c2");
@@ -641,15 +658,7 @@ fn a_flood_is_refused_as_overloaded_and_the_service_keeps_serving() {
     let mut config = budget_config(Duration::from_millis(500), 64 << 20);
     config.queue_capacity = 4;
     let t = setup("t_flood", config);
-    let flood: Vec<_> = (0..40)
-        .map(|i| {
-            send_json(
-                &t.session,
-                &t.keys.ldba(),
-                &nested_until(&format!("f{i}_"), 30),
-            )
-        })
-        .collect();
+    let flood = send_expensive(&t, "f", 40);
     let errors: Vec<String> = flood
         .into_iter()
         .map(|r| reply_error(r.recv().expect("a reply")))
@@ -686,26 +695,15 @@ fn wait_for_exit(child: &mut std::process::Child, within: Duration) -> std::proc
 
 #[test]
 fn sigterm_cancels_a_translation_in_flight() {
-    let port = free_port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let bin = env!("CARGO_BIN_EXE_automaton-service");
-    let mut child = Command::new(bin)
-        .args(["serve", "--listen", &endpoint, "--prefix", "t_term"])
-        .args(["--request-time", "60s"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("serve starts");
-    let session =
-        transport::open(&connect_args("t_term", vec![endpoint.clone()], vec![])).expect("session");
-    let keys = Keys::new("t_term");
-    let client = AutomatonClient::new(session.clone(), keys.clone(), TIMEOUT);
-    client
-        .wait_for_service(Duration::from_secs(15))
-        .expect("the service becomes visible");
-    // Slow but within 256 MB: runs for its whole 60 s budget.
-    let slow = (0..8)
-        .map(|i| format!("(G F a{i} -> G F b{i})"))
+    let Served {
+        mut child,
+        session,
+        keys,
+        ..
+    } = spawn_serve("t_term", &["--request-time", "60s"]);
+    // Slow to fill its 256 MB (tens of seconds here), and given 60 s.
+    let slow = (0..14)
+        .map(|i| format!("(F a{i} | G b{i})"))
         .collect::<Vec<_>>()
         .join(" & ");
     let in_flight = send_json(&session, &keys.ldba(), &slow);
