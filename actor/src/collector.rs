@@ -95,6 +95,7 @@ impl Collector {
 
     /// Loads versioned weights; returns the version.
     pub fn load_weights(&mut self, bytes: &[u8]) -> Result<u64, weights::WeightsError> {
+        let _time = proto::profile::span(proto::profile::Phase::LoadWeights);
         self.policy.load(bytes)
     }
 
@@ -121,6 +122,7 @@ impl Collector {
 
     /// Steps every environment `num_steps` times under the current policy.
     pub fn collect(&mut self, num_steps: usize) -> TrajectoryBatch {
+        let _time = proto::profile::span(proto::profile::Phase::Collect);
         let n = self.vec.num_envs();
         let obs_len = self.vec.obs_len();
         let width = self.vec.action_space().width();

@@ -424,6 +424,7 @@ pub fn run_actor(
     let eval_env = cfg.env.clone();
     // Waits for weights that apply; `None` when stopped.
     let next = |acting: &mut Acting<'_>| -> Option<bool> {
+        let _time = proto::profile::span(proto::profile::Phase::AwaitWeights);
         loop {
             let w = inbox.wait(session, stop, cfg.id, acting.current)?;
             let sender = claimed_sender(&w);
@@ -449,6 +450,7 @@ pub fn run_actor(
         };
         let mut batch = c.collect(cfg.num_steps);
         if evaluate && cfg.eval_episodes > 0 {
+            let _time = proto::profile::span(proto::profile::Phase::Evaluate);
             batch.eval_success = crate::evaluate::reach_avoid_success(
                 &eval_env,
                 c.policy_mut(),
@@ -461,9 +463,11 @@ pub fn run_actor(
         stats.batches += 1;
         stats.steps += batch.len() as u64;
         let version = batch.policy_version;
+        let sending = proto::profile::span(proto::profile::Phase::Send);
         publisher
             .put(wire::encode(&Message::Trajectory(Box::new(batch))))
             .map_err(|e| format!("publishing a batch: {e}"))?;
+        drop(sending);
         tracing::debug!(actor = cfg.id, version, "batch published");
         evaluate = if cfg.sync {
             match next(&mut acting) {

@@ -85,12 +85,23 @@ pub fn step_slot(
     action: &[f32],
     epsilon: bool,
 ) -> Progress {
+    use proto::profile::{Phase, span};
     if epsilon {
+        let _time = span(Phase::TaskProgress);
         return task.epsilon(truth);
     }
-    let info = env.step(action, obs);
-    env.label(probes, truth);
-    let p = task.step(truth);
+    let info = {
+        let _time = span(Phase::EnvStep);
+        env.step(action, obs)
+    };
+    {
+        let _time = span(Phase::Labeling);
+        env.label(probes, truth);
+    }
+    let p = {
+        let _time = span(Phase::TaskProgress);
+        task.step(truth)
+    };
     if info.violation && !p.is_done() {
         Progress::done(-1.0, Status::Violation)
     } else {
@@ -201,6 +212,7 @@ impl VecEnv {
     }
 
     fn begin(&mut self, i: usize, source: &mut dyn TaskSource) {
+        let _time = proto::profile::span(proto::profile::Phase::TaskStart);
         self.tasks[i] = source.begin(&mut self.envs[i], &mut self.rngs[i]);
         self.start_seq[i] = self.next_start;
         self.next_start += 1;

@@ -144,6 +144,11 @@ enum Command {
     Train {
         #[command(flatten)]
         run: RunArgs,
+        /// Time every phase of the training iterations (environment steps, labeling, automaton,
+        /// sequence embedding, inference, GAE, forward, backward, Adam, publishing) and print
+        /// the breakdown at the end (also written to RUN/profile.md).
+        #[arg(long)]
+        profile: bool,
     },
     /// Run the learner as a service for separately started actors (zenoh).
     Serve {
@@ -194,10 +199,25 @@ enum Command {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
-        Command::Train { run } => {
+        Command::Train { run, profile } => {
             let opts = run.options()?;
+            if profile {
+                proto::profile::enable();
+            }
+            let start = std::time::Instant::now();
             let summary = train(&opts)?;
             report(&opts, &summary);
+            if profile {
+                let table = proto::profile::report(
+                    &proto::profile::snapshot(),
+                    start.elapsed().as_secs_f64(),
+                    summary.iterations,
+                );
+                println!("{table}");
+                let path = opts.out.join("profile.md");
+                std::fs::write(&path, &table)
+                    .map_err(|e| format!("writing {}: {e}", path.display()))?;
+            }
             Ok(())
         }
         Command::Serve {

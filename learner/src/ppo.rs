@@ -16,6 +16,7 @@ use policy::distribution::{
 };
 use policy::layers::{floats, ints, to_vec};
 use policy::{ActorCritic, EncodedTensors, NetConfig, TaskContext, encode, weights};
+use proto::profile::{self, Phase};
 use proto::{ActionSpace, Context, TrajectoryBatch};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -247,7 +248,10 @@ impl Ppo {
     pub fn update(&mut self, batches: &[TrajectoryBatch]) -> UpdateStats {
         let start = Instant::now();
         let c = self.config.clone();
-        let data = self.flatten(batches);
+        let data = {
+            let _time = profile::span(Phase::Gae);
+            self.flatten(batches)
+        };
         let n = data.values.len();
         let obs_len = self.net.obs.len();
         let width = self.net.action.width();
@@ -266,6 +270,7 @@ impl Ppo {
             order.shuffle(&mut self.rng);
             for chunk in order.chunks(mb) {
                 // Gather the minibatch; contexts are encoded once each.
+                let forward_time = profile::span(Phase::Forward);
                 let m = chunk.len();
                 let mut local: FxHashMap<usize, usize> = FxHashMap::default();
                 let mut used: Vec<usize> = Vec::new();
@@ -390,13 +395,17 @@ impl Ppo {
                     continue;
                 }
 
+                drop(forward_time);
                 // Backward, global gradient-norm clip, Adam; never with non-finite gradients.
+                let backward_time = profile::span(Phase::Backward);
                 let mut grads = GradientsParams::from_grads(loss.backward(), &self.model);
                 let norm = clip_grad_norm(&self.model, &mut grads, c.max_grad_norm);
+                drop(backward_time);
                 if !norm.is_finite() {
                     skipped += 1;
                     continue;
                 }
+                let _time = profile::span(Phase::Optimizer);
                 self.model = self
                     .optimizer
                     .step(c.learning_rate, self.model.clone(), grads);

@@ -42,6 +42,7 @@ use crate::metrics::{MetricsLog, ResumePoint, Row, plot};
 use crate::ppo::Ppo;
 use crate::setup::net_config;
 use crate::stats::LearnerStats;
+use proto::profile::{self, Phase};
 
 /// What to train and how to coordinate.
 #[derive(Clone, Debug)]
@@ -61,6 +62,8 @@ pub struct LearnerOptions {
 /// The outcome of a run.
 #[derive(Clone, Debug)]
 pub struct TrainSummary {
+    /// Updates made by this process (the run's total minus where a resume started).
+    pub iterations: u64,
     pub updates: u64,
     pub steps: u64,
     pub seconds: f64,
@@ -141,6 +144,7 @@ pub fn run_learner(
         });
         tracing::info!(update, version = ppo.version, "resuming from checkpoint");
     }
+    let first_update = update;
     write_run_files(opts, &net)?;
     let resume_at = opts.run.resume.then_some(ResumePoint { update, step });
     let mut log = MetricsLog::open(&opts.run.out, resume_at).map_err(|e| e.to_string())?;
@@ -228,6 +232,7 @@ pub fn run_learner(
     let mut stats_saved = Instant::now();
 
     let publish = |ppo: &Ppo, reseed: Option<Reseed>, evaluate: bool| -> Result<(), String> {
+        let _time = profile::span(Phase::Publish);
         let msg = Message::Weights(Weights {
             version: ppo.version,
             instance,
@@ -299,7 +304,11 @@ pub fn run_learner(
                 );
                 last_log = Instant::now();
             }
-            let sample = match traj.recv_timeout(Duration::from_millis(100)) {
+            let waited = profile::span(Phase::Wait);
+            let received = traj.recv_timeout(Duration::from_millis(100));
+            drop(waited);
+            let _time = profile::span(Phase::Decode);
+            let sample = match received {
                 Ok(Some(s)) => s,
                 Ok(None) => continue,
                 Err(e) => return Err(format!("trajectory subscriber closed: {e}")),
@@ -425,6 +434,7 @@ pub fn run_learner(
             checkpoint::save_best(&opts.run.out, &weights, version, at_step, success)?;
             best = Some(success);
         }
+        let bookkeeping = profile::span(Phase::Bookkeeping);
         log.push(row).map_err(|e| e.to_string())?;
         stats.skipped_minibatches += result.skipped as u64;
         (stats.updates, stats.steps, stats.version) = (update, step, ppo.version);
@@ -453,6 +463,7 @@ pub fn run_learner(
             if evaluate {
                 evaluating = Some((ppo.version, step, ppo.weights()));
             }
+            drop(bookkeeping);
             publish(&ppo, reseed.take(), evaluate)?;
         }
     }
@@ -478,6 +489,7 @@ pub fn run_learner(
     stats.interrupted = interrupted;
     save_stats(&stats, &opts.run.out);
     Ok(TrainSummary {
+        iterations: update - first_update,
         updates: update,
         steps: step,
         seconds: secs,

@@ -63,6 +63,7 @@ impl InferencePolicy {
 
     /// Embeds the contexts not cached yet, in one batch.
     fn ensure(&mut self, contexts: &[&Context]) {
+        let _time = proto::profile::span(proto::profile::Phase::SequenceEmbedding);
         let mut missing: Vec<&Context> = Vec::new();
         for &c in contexts {
             if !self.cache.contains_key(c) && !missing.contains(&c) {
@@ -100,6 +101,7 @@ impl InferencePolicy {
 
     fn forward(&mut self, obs: &[f32], contexts: &[&Context]) -> crate::model::PolicyOutput {
         self.ensure(contexts);
+        let _time = proto::profile::span(proto::profile::Phase::Inference);
         let b = contexts.len();
         let d = self.net.sizes.gru;
         let w = self.net.task_params_len();
@@ -135,6 +137,7 @@ impl InferencePolicy {
         actions: &mut [f32],
     ) -> Vec<Choice> {
         let out = self.forward(obs, contexts);
+        let _time = proto::profile::span(proto::profile::Phase::Sampling);
         let values = to_vec(out.value);
         let head = to_vec(out.head);
         let b = contexts.len();

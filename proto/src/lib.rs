@@ -12,6 +12,7 @@ pub mod boolean;
 pub mod constraint;
 mod lexer;
 pub mod ltl;
+pub mod profile;
 pub mod proposition;
 pub mod rejections;
 pub mod spaces;
