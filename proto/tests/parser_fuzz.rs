@@ -1,6 +1,9 @@
 //! Parser robustness: arbitrary strings and token soups never panic; whatever parses prints
 //! back to a string that parses to the same formula.
 
+#[path = "support/trees.rs"]
+mod trees;
+
 use proptest::prelude::*;
 use proto::{BoolFormula, parse_ltl};
 
@@ -101,24 +104,7 @@ fn formula() -> impl Strategy<Value = proto::Ltl> {
         Just(Ltl::True),
         Just(Ltl::False),
     ];
-    leaf.prop_recursive(5, 48, 3, |inner| {
-        let b = |x: Ltl| Box::new(x);
-        prop_oneof![
-            inner.clone().prop_map(move |x| Ltl::Not(b(x))),
-            inner.clone().prop_map(move |x| Ltl::Next(b(x))),
-            inner.clone().prop_map(move |x| Ltl::Finally(b(x))),
-            inner.clone().prop_map(move |x| Ltl::Globally(b(x))),
-            proptest::collection::vec(inner.clone(), 2..4).prop_map(Ltl::And),
-            proptest::collection::vec(inner.clone(), 2..4).prop_map(Ltl::Or),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Implies(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Equiv(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Xor(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Until(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Release(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::WeakUntil(b(x), b(y))),
-            (inner.clone(), inner).prop_map(move |(x, y)| Ltl::StrongRelease(b(x), b(y))),
-        ]
-    })
+    trees::trees(leaf.boxed(), 5, 48)
 }
 
 proptest! {

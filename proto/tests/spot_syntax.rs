@@ -6,6 +6,9 @@
 #[path = "support/spot_style.rs"]
 mod spot_style;
 
+#[path = "support/trees.rs"]
+mod trees;
+
 use proptest::prelude::*;
 use proto::{BoolFormula, Ltl, Proposition, parse_ltl};
 
@@ -227,24 +230,7 @@ fn tricky_formula() -> impl Strategy<Value = Ltl> {
         1 => Just(Ltl::True),
         1 => Just(Ltl::False),
     ];
-    leaf.prop_recursive(6, 64, 3, |inner| {
-        let b = |x: Ltl| Box::new(x);
-        prop_oneof![
-            inner.clone().prop_map(move |x| Ltl::Not(b(x))),
-            inner.clone().prop_map(move |x| Ltl::Next(b(x))),
-            inner.clone().prop_map(move |x| Ltl::Finally(b(x))),
-            inner.clone().prop_map(move |x| Ltl::Globally(b(x))),
-            proptest::collection::vec(inner.clone(), 2..4).prop_map(Ltl::And),
-            proptest::collection::vec(inner.clone(), 2..4).prop_map(Ltl::Or),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Implies(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Equiv(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Xor(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Until(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::Release(b(x), b(y))),
-            (inner.clone(), inner.clone()).prop_map(move |(x, y)| Ltl::WeakUntil(b(x), b(y))),
-            (inner.clone(), inner).prop_map(move |(x, y)| Ltl::StrongRelease(b(x), b(y))),
-        ]
-    })
+    trees::trees(leaf.boxed(), 6, 64)
 }
 
 proptest! {
