@@ -20,6 +20,11 @@
 //! budget can still be used. This needs `panic = "unwind"` (the default; the workspace sets
 //! nothing else).
 
+// Exceeding a budget unwinds out of the construction; with `panic = "abort"` it would end the
+// process instead, so such a build is refused.
+#[cfg(panic = "abort")]
+compile_error!("automaton-service's request budgets need panic = \"unwind\"");
+
 use std::fmt;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::Arc;
