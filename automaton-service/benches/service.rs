@@ -17,7 +17,6 @@
 //! Speed targets: cached queries within a few tens of µs of the echo floor; an uncached query
 //! costs the round trip plus one translation (see the `translate` bench).
 
-use std::net::TcpListener;
 use std::time::{Duration, Instant};
 
 use automaton_service::client::AutomatonClient;
@@ -32,10 +31,7 @@ use transport::{ConnectArgs, Keys};
 const SMALL: &str = "F (pos0 & F (pos1 & F pos2))";
 
 fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port on 127.0.0.1")
+    transport::loopback_port().expect("a free loopback port")
 }
 
 fn request(formula: &str, state: Option<usize>) -> AutomatonRequest {

@@ -19,7 +19,6 @@
 //! with the counting allocator installed, and compares the bytes the meter charged with the
 //! heap's real peak.
 
-use std::net::TcpListener;
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -131,10 +130,7 @@ fn calibrate() {
 }
 
 fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
+    transport::loopback_port().expect("a free loopback port")
 }
 
 /// The server's resident memory now and at its peak, from /proc (bytes).

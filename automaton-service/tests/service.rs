@@ -2,7 +2,6 @@
 //! 127.0.0.1, a client session connected to it, and the answers checked against the library
 //! (and the CLI) computed locally.
 
-use std::net::TcpListener;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -19,8 +18,7 @@ use transport::{ConnectArgs, Keys};
 const TIMEOUT: Duration = Duration::from_secs(10);
 
 fn free_port() -> u16 {
-    let listener = TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
-    listener.local_addr().expect("local address").port()
+    transport::loopback_port().expect("a free loopback port")
 }
 
 fn connect_args(prefix: &str, connect: Vec<String>, listen: Vec<String>) -> ConnectArgs {

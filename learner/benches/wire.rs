@@ -11,7 +11,6 @@
 //! Separate sessions in one process still go through tcp and zenoh's full stack; only process
 //! scheduling differs from a multi-process run.
 
-use std::net::TcpListener;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -23,10 +22,7 @@ use transport::zenoh::Wait;
 use transport::{ConnectArgs, Keys, Reliable};
 
 fn free_endpoint() -> String {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port");
+    let port = transport::loopback_port().expect("a free loopback port");
     format!("tcp/127.0.0.1:{port}")
 }
 

@@ -2,7 +2,6 @@
 //! in a temporary directory, and polling helpers. The tests live in `tests/tests/`.
 
 use std::io::Read;
-use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -23,12 +22,10 @@ pub fn bin(name: &str) -> PathBuf {
     p
 }
 
-/// A TCP port nobody listens on right now.
+/// A loopback port nobody listens on, outside the ephemeral range (see
+/// [`transport::loopback_port`]).
 pub fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
+    transport::loopback_port().expect("a free loopback port")
 }
 
 pub fn endpoint(port: u16) -> String {

@@ -7,7 +7,8 @@
 //! - [`Reliable`]: publishing with `CongestionControl::Block`, since the default `Drop`
 //!   silently loses large messages;
 //! - [`Counters`]: what a service rejected, for logs and tests;
-//! - [`Abbrev`]: request text (formulae, decoder messages) shortened for logs.
+//! - [`Abbrev`]: request text (formulae, decoder messages) shortened for logs;
+//! - [`loopback_port`]: a port for `--listen` in tests, benches and local runs.
 //!
 //! Sessions are used synchronously (`zenoh::Wait`): the training loops are CPU-bound and
 //! single-threaded, and zenoh runs its own runtime underneath.
@@ -241,6 +242,54 @@ impl std::fmt::Display for Abbrev<'_> {
     }
 }
 
+/// A loopback TCP port that nobody listens on now and that the kernel will not hand out as the
+/// source port of an outgoing connection.
+///
+/// `bind(127.0.0.1:0)` returns a port from the ephemeral range, and any process that connects
+/// somewhere (a zenoh peer, say) may be given the same port as its source before our listener
+/// binds it. So ports are taken below the ephemeral range, walked from a per-process offset so
+/// that concurrent test processes start apart, and never handed out twice by one process.
+pub fn loopback_port() -> std::io::Result<u16> {
+    use std::sync::atomic::AtomicU32;
+    static NEXT: AtomicU32 = AtomicU32::new(u32::MAX);
+    let (lo, hi) = outside_ephemeral_range();
+    let span = u32::from(hi - lo);
+    if NEXT.load(Ordering::Relaxed) == u32::MAX {
+        let offset = std::process::id().wrapping_mul(2_654_435_761) % span;
+        let _ = NEXT.compare_exchange(u32::MAX, offset, Ordering::Relaxed, Ordering::Relaxed);
+    }
+    for _ in 0..span {
+        let k = NEXT.fetch_add(1, Ordering::Relaxed) % span;
+        let port = lo + k as u16;
+        if std::net::TcpListener::bind(("127.0.0.1", port)).is_ok() {
+            return Ok(port);
+        }
+    }
+    Err(std::io::Error::new(
+        std::io::ErrorKind::AddrInUse,
+        format!("no free loopback port in {lo}..{hi}"),
+    ))
+}
+
+/// The largest port range outside the kernel's ephemeral range
+/// (`/proc/sys/net/ipv4/ip_local_port_range`, Linux's default 32768–60999), above 1023.
+fn outside_ephemeral_range() -> (u16, u16) {
+    let (eph_lo, eph_hi) = std::fs::read_to_string("/proc/sys/net/ipv4/ip_local_port_range")
+        .ok()
+        .and_then(|s| {
+            let mut it = s.split_whitespace().map(|x| x.parse::<u16>().ok());
+            Some((it.next()??, it.next()??))
+        })
+        .unwrap_or((32768, 60999));
+    let below = (1024u16, eph_lo.max(1024));
+    let above = (eph_hi.saturating_add(1).max(1024), u16::MAX);
+    if below.1 - below.0 >= above.1 - above.0 {
+        below
+    } else {
+        above
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -271,5 +320,16 @@ mod tests {
         assert_eq!(shown, format!("{}… (600 bytes)", "é".repeat(10)));
         let exact = "x".repeat(Abbrev::CHARS);
         assert_eq!(Abbrev::new(&exact).to_string(), exact);
+    }
+
+    #[test]
+    fn loopback_ports_are_distinct_bindable_and_not_ephemeral() {
+        let (lo, hi) = outside_ephemeral_range();
+        let ports: Vec<u16> = (0..50).map(|_| loopback_port().unwrap()).collect();
+        let distinct: std::collections::HashSet<u16> = ports.iter().copied().collect();
+        assert_eq!(distinct.len(), ports.len(), "{ports:?}");
+        for &p in &ports {
+            assert!((lo..hi).contains(&p), "{p} outside {lo}..{hi}");
+        }
     }
 }
