@@ -62,7 +62,7 @@ fn sgemm_gflops() -> f64 {
 }
 
 fn burn_matmul_gflops() -> f64 {
-    let d = Device::flex();
+    let d = policy::cpu_device();
     let a = Tensor::<2>::ones([4096, 512], &d);
     let b = Tensor::<2>::ones([512, 512], &d);
     let mut times = Vec::new();
@@ -208,7 +208,7 @@ fn main() {
     let mut inference_sps = Vec::new();
 
     // Actor inference with cached sequence embeddings.
-    let device = Device::flex();
+    let device = policy::cpu_device();
     let model: ActorCritic = weights::build(&net, &device);
     for b in [128usize, 1024] {
         let seqs: Vec<Sequence> = (0..16).map(random_sequence).collect();

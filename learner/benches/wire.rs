@@ -14,7 +14,6 @@
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use policy::burn::prelude::*;
 use policy::{Method, NetConfig, weights};
 use proto::wire::{self, Message, Weights};
 use proto::{BoolFormula, Context, Proposition, ReachAvoid, Sequence, TrajectoryBatch};
@@ -146,7 +145,7 @@ fn trajectories(keys: &Keys) {
 
 fn weights_broadcast(keys: &Keys) {
     let config = xyz_config();
-    let device = Device::flex();
+    let device = policy::cpu_device();
     let model = weights::build(&config, &device);
     let listen = free_endpoint();
     let learner = session(&[], std::slice::from_ref(&listen));
@@ -164,7 +163,7 @@ fn weights_broadcast(keys: &Keys) {
         // Actors receive on their own thread, as `actor::service` does.
         let handler = sub.handler().clone();
         std::thread::spawn(move || {
-            let mut net = weights::build(&config, &Device::flex());
+            let mut net = weights::build(&config, &policy::cpu_device());
             while let Ok(sample) = handler.recv() {
                 let _ = tx.send((id, false, Instant::now()));
                 if let Ok(Message::Weights(w)) = wire::decode(&sample.payload().to_bytes()) {

@@ -8,7 +8,6 @@
 use actor::env::fallout::ACTIONS;
 use actor::propsets::checkerboard;
 use learner::probe::{GoalBatch, HEAD};
-use policy::burn::prelude::*;
 use policy::burn::tensor::activation::softmax;
 use policy::layers::to_vec;
 use policy::weights;
@@ -23,7 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let goals = checkerboard(usize::from(args.iter().any(|a| a == "--unseen")));
     let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
     let (_, net) = weights::read_header(&bytes)?;
-    let dev = Device::flex();
+    let dev = policy::cpu_device();
     let mut model = weights::build(&net, &dev);
     weights::load(&mut model, &bytes)?;
 

@@ -145,7 +145,7 @@ impl Ppo {
     /// A new learner with freshly initialised weights (version 0). `seed` fixes the
     /// initialisation and the minibatch order.
     pub fn new(config: PpoConfig, net: NetConfig, seed: u64) -> Self {
-        let base = Device::flex();
+        let base = policy::cpu_device();
         base.seed(seed);
         let device = base.autodiff();
         let model = weights::build(&net, &device);

@@ -26,7 +26,7 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// accuracy on training and on unseen cells.
 fn fit(method: Method, steps: usize) -> (f64, f64) {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let base = Device::flex();
+    let base = policy::cpu_device();
     base.seed(5);
     let dev = base.autodiff();
     let net = learner::setup::net_config(EnvKind::Fallout, method, false);

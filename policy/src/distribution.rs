@@ -199,7 +199,7 @@ mod tests {
     use rand::SeedableRng;
 
     fn dev() -> Device {
-        Device::flex()
+        crate::cpu_device()
     }
 
     #[test]

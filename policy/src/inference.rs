@@ -37,7 +37,7 @@ pub struct InferencePolicy {
 impl InferencePolicy {
     /// Freshly initialised weights (version 0); `seed` fixes them.
     pub fn new(net: NetConfig, seed: u64) -> Self {
-        let device = Device::flex();
+        let device = crate::cpu_device();
         device.seed(seed);
         let model = weights::build(&net, &device);
         InferencePolicy {

@@ -23,3 +23,15 @@ pub use config::{Method, NetConfig, Sizes};
 pub use encode::{Encoded, TaskContext, encode};
 pub use model::{ActorCritic, PolicyOutput};
 pub use sequence::EncodedTensors;
+
+/// The CPU device every network runs on: burn-flex, or with the `openblas` feature burn-ndarray,
+/// whose matrix products are OpenBLAS's sgemm.
+pub fn cpu_device() -> burn::prelude::Device {
+    #[cfg(feature = "openblas")]
+    #[allow(deprecated)]
+    // burn-ndarray is deprecated in burn 0.22; measured here as a candidate
+    let device = burn::prelude::Device::ndarray();
+    #[cfg(not(feature = "openblas"))]
+    let device = burn::prelude::Device::flex();
+    device
+}

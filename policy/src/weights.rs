@@ -184,7 +184,7 @@ mod tests {
 
     #[test]
     fn round_trip_keeps_values_ids_and_version() {
-        let device = Device::flex();
+        let device = crate::cpu_device();
         let config = tiny(PredicateSpec::new("pos", 3));
         let a = build(&config, &device);
         let bytes = to_bytes(&a, &config, 42).unwrap();
@@ -210,7 +210,7 @@ mod tests {
 
     #[test]
     fn non_finite_or_misfit_weights_leave_the_network_as_it_was() {
-        let device = Device::flex();
+        let device = crate::cpu_device();
         let config = tiny(PredicateSpec::on("pos", 3, -1.0, 1.0));
         let a = build(&config, &device);
         let mut nan = to_bytes(&a, &config, 5).unwrap();

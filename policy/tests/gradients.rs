@@ -25,11 +25,11 @@ static F64: Once = Once::new();
 
 fn device() -> Device {
     F64.call_once(|| {
-        let mut d = Device::flex();
+        let mut d = policy::cpu_device();
         d.configure(FloatDType::F64)
             .expect("f64 on the flex device");
     });
-    let d = Device::flex();
+    let d = policy::cpu_device();
     d.seed(11);
     d.autodiff()
 }

@@ -17,7 +17,6 @@ use std::time::Duration;
 use e2e::{
     Cluster, capture_batch, latest_weights, metric_rows, non_finite_metrics, put, wait_until,
 };
-use policy::burn::prelude::Device;
 use policy::{Method, weights};
 use proto::wire::{self, Message, Weights};
 use proto::{EpisodeStats, TrajectoryBatch};
@@ -145,7 +144,7 @@ fn crafted_messages_are_refused_counted_and_survived() {
         reseed: None,
         evaluate: false,
     };
-    let device = Device::flex();
+    let device = policy::cpu_device();
     let build = |env: actor::EnvKind| {
         let net = learner::setup::net_config(env, Method::Plato, false);
         weights::to_bytes(&weights::build(&net, &device), &net, ahead).expect("weights")
