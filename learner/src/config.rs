@@ -1,6 +1,8 @@
 //! Training configuration: PPO hyperparameters (the paper's Table 4 as defaults) and run
 //! settings, readable from TOML. `configs/<env>.toml` holds each environment's defaults.
 
+use actor::EnvKind;
+use policy::Sizes;
 use serde::{Deserialize, Serialize};
 
 /// PPO hyperparameters (Table 4 of the paper).
@@ -128,6 +130,10 @@ pub struct TrainConfig {
     /// Checkpoint every this many updates.
     #[serde(default = "ten")]
     pub checkpoint_every: usize,
+    /// Layer sizes that replace those of `paper_networks`, by name (`policy::Sizes`' fields,
+    /// e.g. `actor_critic = [128, 128]`): the CPU profiles.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub sizes: toml::Table,
 }
 
 fn yes() -> bool {
@@ -147,6 +153,7 @@ impl TrainConfig {
             paper_networks: true,
             num_actors: 1,
             checkpoint_every: 10,
+            sizes: toml::Table::new(),
         }
     }
 
@@ -154,7 +161,34 @@ impl TrainConfig {
     pub fn from_toml(text: &str) -> Result<Self, String> {
         let c: TrainConfig = toml::from_str(text).map_err(|e| format!("invalid config: {e}"))?;
         c.ppo.validate()?;
+        for env in EnvKind::ALL {
+            c.sizes(env)?;
+        }
         Ok(c)
+    }
+
+    /// The layer sizes for `env`: the base sizes (`paper_networks`) with `[sizes]` applied.
+    pub fn sizes(&self, env: EnvKind) -> Result<Sizes, String> {
+        let base = crate::setup::base_sizes(env, self.paper_networks);
+        if self.sizes.is_empty() {
+            return Ok(base);
+        }
+        let mut table = toml::Table::try_from(&base).map_err(|e| format!("sizes: {e}"))?;
+        for (key, value) in &self.sizes {
+            if !table.contains_key(key) {
+                let known: Vec<&str> = table.keys().map(String::as_str).collect();
+                return Err(format!(
+                    "[sizes]: unknown layer size `{key}` (known: {})",
+                    known.join(", ")
+                ));
+            }
+            table.insert(key.clone(), value.clone());
+        }
+        let sizes: Sizes = table
+            .try_into()
+            .map_err(|e| format!("[sizes]: {}", e.to_string().trim()))?;
+        sizes.check_bounds().map_err(|e| format!("[sizes]: {e}"))?;
+        Ok(sizes)
     }
 }
 
@@ -192,6 +226,27 @@ mod tests {
             cpu.ppo.total_steps = paper.ppo.total_steps;
             cpu.checkpoint_every = paper.checkpoint_every;
             assert_eq!(cpu, paper, "{env}-cpu.toml");
+            // The CPU profiles are those configs with smaller layers.
+            let text = std::fs::read_to_string(format!(
+                "{}/configs/{env}-cpu-small.toml",
+                env!("CARGO_MANIFEST_DIR")
+            ))
+            .unwrap();
+            let mut small = TrainConfig::from_toml(&text).unwrap();
+            let kind: EnvKind = env.parse().unwrap();
+            let (s, p) = (small.sizes(kind).unwrap(), paper.sizes(kind).unwrap());
+            assert!(s.actor_critic.iter().sum::<usize>() < p.actor_critic.iter().sum::<usize>());
+            small.sizes.clear();
+            let text = std::fs::read_to_string(format!(
+                "{}/configs/{env}-cpu.toml",
+                env!("CARGO_MANIFEST_DIR")
+            ))
+            .unwrap();
+            assert_eq!(
+                small,
+                TrainConfig::from_toml(&text).unwrap(),
+                "{env}-cpu-small.toml"
+            );
         }
         assert!(TrainConfig::from_toml("[ppo]\nnum_envs = 0").is_err());
         let mut c = TrainConfig::paper("xyz");
@@ -202,5 +257,33 @@ mod tests {
                 .unwrap_err()
                 .contains("num_envs")
         );
+    }
+
+    #[test]
+    fn sizes_table_replaces_named_layers_and_rejects_the_rest() {
+        let mut text = toml::to_string(&TrainConfig::paper("xyz")).unwrap();
+        text.push_str("\n[sizes]\nactor_critic = [128, 96]\ngru = 48\n");
+        let c = TrainConfig::from_toml(&text).unwrap();
+        let s = c.sizes(EnvKind::Xyz).unwrap();
+        let paper = Sizes::default();
+        assert_eq!(s.actor_critic, vec![128, 96]);
+        assert_eq!(s.gru, 48);
+        assert_eq!(s.obs_mlp, paper.obs_mlp);
+        // RGBZoneEnv's paper FiLM width stays where [sizes] does not name it.
+        assert_eq!(c.sizes(EnvKind::RgbZone).unwrap().film_hidden, 512);
+        // It survives the run files (JSON) unchanged.
+        let json = serde_json::to_string(&c).unwrap();
+        assert_eq!(serde_json::from_str::<TrainConfig>(&json).unwrap(), c);
+
+        let base = toml::to_string(&TrainConfig::paper("xyz")).unwrap();
+        for (bad, says) in [
+            ("actor_crtic = [64]", "unknown layer size `actor_crtic`"),
+            ("gru = 0", "gru = 0"),
+            ("obs_mlp = [64, 100000]", "obs_mlp"),
+            ("gru = \"wide\"", "[sizes]"),
+        ] {
+            let err = TrainConfig::from_toml(&format!("{base}\n[sizes]\n{bad}\n")).unwrap_err();
+            assert!(err.contains(says), "{bad}: {err}");
+        }
     }
 }

@@ -40,7 +40,7 @@ use transport::{Keys, Reliable, zenoh};
 use crate::checkpoint::{self, Checkpoint, TrainState};
 use crate::metrics::{MetricsLog, ResumePoint, Row, plot};
 use crate::ppo::Ppo;
-use crate::setup::net_config;
+use crate::setup::net_config_sized;
 use crate::stats::LearnerStats;
 use proto::profile::{self, Phase};
 
@@ -106,7 +106,7 @@ pub fn run_learner(
     let c = &opts.run.config;
     std::fs::create_dir_all(&opts.run.out)
         .map_err(|e| format!("creating {}: {e}", opts.run.out.display()))?;
-    let net = net_config(opts.run.env, opts.run.method, c.paper_networks);
+    let net = net_config_sized(opts.run.env, opts.run.method, c.sizes(opts.run.env)?);
     let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.run.seed);
     let mut curricula: BTreeMap<u32, String> = BTreeMap::new();
     let (mut update, mut step, mut elapsed) = (0u64, 0u64, 0.0f64);

@@ -48,9 +48,8 @@ pub fn max_true(env: EnvKind) -> usize {
     }
 }
 
-/// The network configuration for `method` on `env`.
-pub fn net_config(env: EnvKind, method: Method, paper_networks: bool) -> NetConfig {
-    let probe = AnyEnv::by_kind(env);
+/// The layer sizes of the paper's networks for `env` (`false`: the small smoke-run networks).
+pub fn base_sizes(env: EnvKind, paper_networks: bool) -> Sizes {
     let mut sizes = if paper_networks {
         Sizes::default()
     } else {
@@ -59,6 +58,17 @@ pub fn net_config(env: EnvKind, method: Method, paper_networks: bool) -> NetConf
     if paper_networks && env == EnvKind::RgbZone {
         sizes.film_hidden = 512;
     }
+    sizes
+}
+
+/// The network configuration for `method` on `env` with the paper's sizes or the small ones.
+pub fn net_config(env: EnvKind, method: Method, paper_networks: bool) -> NetConfig {
+    net_config_sized(env, method, base_sizes(env, paper_networks))
+}
+
+/// The network configuration for `method` on `env` with the given layer sizes.
+pub fn net_config_sized(env: EnvKind, method: Method, sizes: Sizes) -> NetConfig {
+    let probe = AnyEnv::by_kind(env);
     NetConfig {
         method,
         obs: probe.obs_shape(),
