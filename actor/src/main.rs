@@ -166,6 +166,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    policy::heap::keep_freed_tensor_memory();
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .with_env_filter(

@@ -138,11 +138,13 @@ fn torch_reference(python: &str, threads: usize) -> Result<serde_json::Value, St
 }
 
 fn main() {
+    // As the learner and actor binaries run.
+    let kept = policy::heap::keep_freed_tensor_memory();
     let threads = std::env::var("RAYON_NUM_THREADS")
         .ok()
         .and_then(|t| t.parse().ok())
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    println!("threads: {threads}");
+    println!("threads: {threads}; freed tensor memory kept in the heap: {kept}");
     let one = sgemm_gflops();
     let burn_mm = burn_matmul_gflops();
     println!("sgemm 4096x512x512 (matrixmultiply): {one:.1} GFLOP/s");

@@ -36,6 +36,10 @@ pub struct PpoConfig {
     /// smoke task bootstrapping made the policy collapse after it had learned.
     #[serde(default)]
     pub bootstrap_truncated: bool,
+    /// Decay the learning rate linearly to 0 over `total_steps`, as CleanRL does (the paper's
+    /// code keeps it constant).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub anneal_lr: bool,
 }
 
 impl PpoConfig {
@@ -59,6 +63,7 @@ impl PpoConfig {
             norm_adv: false,
             clip_vloss: true,
             bootstrap_truncated: false,
+            anneal_lr: false,
         }
     }
 
@@ -92,6 +97,17 @@ impl PpoConfig {
     /// Transitions per update.
     pub fn batch_size(&self) -> usize {
         self.num_envs * self.num_steps
+    }
+
+    /// The learning rate of update `update` (0-based): constant, or with `anneal_lr` the
+    /// linear decay `lr · (1 − update / updates)` over the run's `total_steps`.
+    pub fn learning_rate_at(&self, update: u64) -> f64 {
+        if !self.anneal_lr {
+            return self.learning_rate;
+        }
+        let updates = (self.total_steps as f64 / self.batch_size().max(1) as f64).ceil();
+        let frac = 1.0 - update as f64 / updates.max(1.0);
+        self.learning_rate * frac.clamp(0.0, 1.0)
     }
 
     pub fn validate(&self) -> Result<(), String> {
@@ -285,5 +301,25 @@ mod tests {
             let err = TrainConfig::from_toml(&format!("{base}\n[sizes]\n{bad}\n")).unwrap_err();
             assert!(err.contains(says), "{bad}: {err}");
         }
+    }
+
+    #[test]
+    fn annealed_learning_rate_falls_linearly_to_zero_over_the_run() {
+        let mut c = PpoConfig::paper("xyz");
+        c.num_envs = 4;
+        c.num_steps = 10;
+        c.total_steps = 400; // 10 updates of 40 steps
+        assert_eq!(c.learning_rate_at(7), c.learning_rate);
+        c.anneal_lr = true;
+        let lr: Vec<f64> = (0..12).map(|u| c.learning_rate_at(u)).collect();
+        assert_eq!(lr[0], c.learning_rate);
+        assert!((lr[5] - 0.5 * c.learning_rate).abs() < 1e-15);
+        assert!(lr[9] > 0.0 && lr[9] < lr[8]);
+        assert_eq!(lr[10], 0.0);
+        assert_eq!(lr[11], 0.0);
+        // Written only when on, so the shipped configs stay as they are.
+        assert!(toml::to_string(&c).unwrap().contains("anneal_lr = true"));
+        c.anneal_lr = false;
+        assert!(!toml::to_string(&c).unwrap().contains("anneal_lr"));
     }
 }

@@ -334,6 +334,7 @@ fn env_of(run: &std::path::Path) -> Result<EnvKind, String> {
 }
 
 fn main() -> ExitCode {
+    policy::heap::keep_freed_tensor_memory();
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),

@@ -261,6 +261,7 @@ impl Ppo {
             ActionSpace::Continuous { .. } => 0.0,
         };
         let mb = c.minibatch_size.min(n).max(1);
+        let learning_rate = c.learning_rate_at(self.version);
         let mut order: Vec<usize> = (0..n).collect();
         let (mut sum_pg, mut sum_v, mut sum_ent, mut sum_kl, mut sum_clip, mut sum_norm, mut steps) =
             (0f32, 0f32, 0f32, 0f32, 0f32, 0f32, 0f32);
@@ -408,7 +409,7 @@ impl Ppo {
                 let _time = profile::span(Phase::Optimizer);
                 self.model = self
                     .optimizer
-                    .step(c.learning_rate, self.model.clone(), grads);
+                    .step(learning_rate, self.model.clone(), grads);
 
                 let [_, pg, v, e, kl, clip] = scalars;
                 sum_pg += pg;

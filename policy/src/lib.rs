@@ -6,11 +6,13 @@
 //! - [`sequence`]: the sequence modules (PlatoLTL, LTL-GNN, DeepLTL, position tokens);
 //! - [`observation`]: the observation modules (MLP, LiDAR CNN, grid CNN);
 //! - [`model`]: the actor-critic;
-//! - [`distribution`]: the mixed continuous/ε and categorical/ε distributions.
+//! - [`distribution`]: the mixed continuous/ε and categorical/ε distributions;
+//! - [`heap`]: allocator settings for processes that run the networks.
 
 pub mod config;
 pub mod distribution;
 pub mod encode;
+pub mod heap;
 pub mod inference;
 pub mod layers;
 pub mod model;
