@@ -2,7 +2,7 @@
 //! settings, readable from TOML. `configs/<env>.toml` holds each environment's defaults.
 
 use actor::EnvKind;
-use policy::Sizes;
+use policy::{Sizes, StdHead};
 use serde::{Deserialize, Serialize};
 
 /// PPO hyperparameters (Table 4 of the paper).
@@ -150,6 +150,14 @@ pub struct TrainConfig {
     /// e.g. `actor_critic = [128, 128]`): the CPU profiles.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub sizes: toml::Table,
+    /// Continuous actions: `bounded` (the paper's state-dependent head, default) or `log_std`
+    /// (state-independent learned log standard deviations).
+    #[serde(default, skip_serializing_if = "is_bounded")]
+    pub std_head: StdHead,
+}
+
+fn is_bounded(h: &StdHead) -> bool {
+    *h == StdHead::Bounded
 }
 
 fn yes() -> bool {
@@ -170,6 +178,7 @@ impl TrainConfig {
             num_actors: 1,
             checkpoint_every: 10,
             sizes: toml::Table::new(),
+            std_head: StdHead::Bounded,
         }
     }
 
@@ -292,6 +301,11 @@ mod tests {
         assert_eq!(serde_json::from_str::<TrainConfig>(&json).unwrap(), c);
 
         let base = toml::to_string(&TrainConfig::paper("xyz")).unwrap();
+        assert!(!base.contains("std_head"), "the default is not written");
+        let c = TrainConfig::from_toml(&format!("std_head = \"log_std\"\n{base}")).unwrap();
+        assert_eq!(c.std_head, StdHead::LogStd);
+        let err = TrainConfig::from_toml(&format!("std_head = \"free\"\n{base}")).unwrap_err();
+        assert!(err.contains("std_head") || err.contains("free"), "{err}");
         for (bad, says) in [
             ("actor_crtic = [64]", "unknown layer size `actor_crtic`"),
             ("gru = 0", "gru = 0"),

@@ -106,7 +106,8 @@ pub fn run_learner(
     let c = &opts.run.config;
     std::fs::create_dir_all(&opts.run.out)
         .map_err(|e| format!("creating {}: {e}", opts.run.out.display()))?;
-    let net = net_config_sized(opts.run.env, opts.run.method, c.sizes(opts.run.env)?);
+    let mut net = net_config_sized(opts.run.env, opts.run.method, c.sizes(opts.run.env)?);
+    net.std_head = c.std_head;
     let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.run.seed);
     let mut curricula: BTreeMap<u32, String> = BTreeMap::new();
     let (mut update, mut step, mut elapsed) = (0u64, 0u64, 0.0f64);

@@ -82,6 +82,7 @@ pub fn net_config_sized(env: EnvKind, method: Method, sizes: Sizes) -> NetConfig
         max_props: max_template_props(env),
         max_true: max_true(env),
         sizes,
+        std_head: policy::config::StdHead::default(),
     }
 }
 

@@ -222,6 +222,18 @@ impl Sizes {
     }
 }
 
+/// How the continuous actor gives its standard deviation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StdHead {
+    /// The paper's: `softplus(tanh(W·h + b))` per state, within (0.31, 1.31).
+    #[default]
+    Bounded,
+    /// One learned log standard deviation per action dimension, the same in every state
+    /// (CleanRL's), unbounded; it starts at the bounded head's initial `softplus(0)`.
+    LogStd,
+}
+
 /// Everything that shapes a policy network.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NetConfig {
@@ -238,6 +250,9 @@ pub struct NetConfig {
     /// DeepLTL: at most this many propositions are true at once (the assignments enumerated).
     pub max_true: usize,
     pub sizes: Sizes,
+    /// Continuous actions: how the standard deviation is parameterised.
+    #[serde(default)]
+    pub std_head: StdHead,
 }
 
 impl NetConfig {

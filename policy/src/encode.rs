@@ -359,6 +359,7 @@ mod tests {
             max_props: 4,
             max_true: 1,
             sizes: Sizes::tiny(),
+            std_head: Default::default(),
         }
     }
 

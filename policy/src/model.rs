@@ -2,14 +2,14 @@
 //! a critic MLP ([512, 512], ReLU). Orthogonal initialisation with zero biases; the actor's
 //! output layers use gain 0.01 and the critic's 1, as in CleanRL.
 
-use burn::module::Module;
+use burn::module::{Module, Param};
 use burn::nn::Linear;
 use burn::prelude::*;
 use burn::tensor::Int;
 use burn::tensor::activation::{softplus, tanh};
 use proto::ActionSpace;
 
-use crate::config::{Method, NetConfig};
+use crate::config::{Method, NetConfig, StdHead};
 use crate::layers::{Mlp, linear};
 use crate::observation::ObservationModule;
 use crate::sequence::{EncodedTensors, SequenceModule};
@@ -24,8 +24,10 @@ pub struct ActorCritic {
     pub actor: Mlp,
     /// Continuous: mean (tanh); discrete: the logits of the actions and ε.
     pub head: Linear,
-    /// Continuous: standard deviation, `softplus(tanh(·))`.
+    /// Continuous, [`StdHead::Bounded`]: standard deviation, `softplus(tanh(·))`.
     pub std_head: Option<Linear>,
+    /// Continuous, [`StdHead::LogStd`]: the state-independent log standard deviations `[A]`.
+    pub log_std: Option<Param<Tensor<1>>>,
     /// Continuous: the ε logit.
     pub eps_head: Option<Linear>,
     pub critic: Mlp,
@@ -68,14 +70,28 @@ impl ActorCritic {
         let mut critic = critic_body;
         critic.layers.push(linear(hidden, 1, 1.0, device));
         critic.relu_out = false;
-        let (head, std_head, eps_head, action_dim) = match config.action {
-            ActionSpace::Continuous { dim } => (
-                linear(hidden, dim, 0.01, device),
-                Some(linear(hidden, dim, 0.01, device)),
-                Some(linear(hidden, 1, 0.01, device)),
-                dim,
-            ),
-            ActionSpace::Discrete { n } => (linear(hidden, n + 1, 0.01, device), None, None, n),
+        let (head, std_head, log_std, eps_head, action_dim) = match config.action {
+            ActionSpace::Continuous { dim } => {
+                let (std_head, log_std) = match config.std_head {
+                    StdHead::Bounded => (Some(linear(hidden, dim, 0.01, device)), None),
+                    StdHead::LogStd => {
+                        // softplus(0) = ln 2: the bounded head's deviation at initialisation.
+                        let start = std::f32::consts::LN_2.ln();
+                        let v = Tensor::<1>::full([dim], start, device);
+                        (None, Some(Param::from_tensor(v)))
+                    }
+                };
+                (
+                    linear(hidden, dim, 0.01, device),
+                    std_head,
+                    log_std,
+                    Some(linear(hidden, 1, 0.01, device)),
+                    dim,
+                )
+            }
+            ActionSpace::Discrete { n } => {
+                (linear(hidden, n + 1, 0.01, device), None, None, None, n)
+            }
         };
         ActorCritic {
             sequence,
@@ -84,6 +100,7 @@ impl ActorCritic {
             actor,
             head,
             std_head,
+            log_std,
             eps_head,
             critic,
             action_dim,
@@ -136,12 +153,20 @@ impl ActorCritic {
         let x = Tensor::cat(vec![o, seq], 1);
         let h = self.actor.forward(x.clone());
         let value = self.critic.forward(x).squeeze_dim(1);
-        match (&self.std_head, &self.eps_head) {
-            (Some(sh), Some(eh)) => PolicyOutput {
+        let b = h.dims()[0];
+        let std = match (&self.std_head, &self.log_std) {
+            // The paper's actor: a tanh output layer for mean and standard deviation, the
+            // latter through a softplus, which bounds it to (0.31, 1.31).
+            (Some(sh), _) => Some(softplus(tanh(sh.forward(h.clone())), 1.0)),
+            (None, Some(log_std)) => {
+                Some(log_std.val().exp().unsqueeze_dim::<2>(0).repeat_dim(0, b))
+            }
+            (None, None) => None,
+        };
+        match (std, &self.eps_head) {
+            (Some(std), Some(eh)) => PolicyOutput {
                 head: tanh(self.head.forward(h.clone())),
-                // The paper's actor: a tanh output layer for mean and standard deviation, the
-                // latter through a softplus, which bounds it to (0.31, 1.31).
-                std: Some(softplus(tanh(sh.forward(h.clone())), 1.0)),
+                std: Some(std),
                 eps_logit: Some(eh.forward(h)),
                 value,
             },

@@ -60,6 +60,7 @@ fn config(method: Method, obs: ObsSpace, action: ActionSpace) -> NetConfig {
         max_props: 3,
         max_true: 2,
         sizes: Sizes::tiny(),
+        std_head: Default::default(),
     }
 }
 
@@ -130,8 +131,12 @@ fn loss(
 }
 
 fn check(method: Method, obs: ObsSpace, action: ActionSpace, prefixes: &[&'static str]) {
+    check_config(config(method, obs, action), prefixes);
+}
+
+fn check_config(cfg: NetConfig, prefixes: &[&'static str]) {
+    let (method, obs) = (cfg.method, cfg.obs);
     let dev = device();
-    let cfg = config(method, obs, action);
     let model = ActorCritic::new(&cfg, &dev);
     let s1 = seq(&[
         ("pos(0.1,0.2,0.3) | pos(0.7,0.1,0.0)", "rad(0.4)"),
@@ -249,6 +254,17 @@ fn platoltl_embeddings_gcn_gru_and_heads() {
             "critic",
         ],
     );
+}
+
+#[test]
+fn state_independent_log_std() {
+    let mut cfg = config(
+        Method::Plato,
+        ObsSpace::Vector { dim: 3 },
+        ActionSpace::Continuous { dim: 3 },
+    );
+    cfg.std_head = policy::StdHead::LogStd;
+    check_config(cfg, &["log_std", "head", "eps_head", "actor"]);
 }
 
 #[test]
