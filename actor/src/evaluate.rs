@@ -18,7 +18,7 @@ use proto::{Context, Proposition, Sequence};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::env::{AnyEnv, Env, EnvConfig, EnvRng, Probe, RawState};
 use crate::rollout::EpisodeTrace;
@@ -86,7 +86,7 @@ pub struct EvalOptions {
 }
 
 /// Results on one specification.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SpecResult {
     pub name: String,
     pub kind: SpecKind,

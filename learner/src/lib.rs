@@ -9,6 +9,7 @@
 //! - [`eval`]: the paper's evaluation tables;
 //! - [`probe`]: goal-conditioning probes on FalloutWorld;
 //! - [`metrics`]: CSV, TensorBoard events and learning-curve PNGs;
+//! - [`report`]: several seeds and methods as the paper's tables and shaded curves;
 //! - [`checkpoint`]: exact resumption;
 //! - [`stats`]: `learner-stats.json`, refusals per sender.
 
@@ -18,6 +19,7 @@ pub mod eval;
 pub mod metrics;
 pub mod ppo;
 pub mod probe;
+pub mod report;
 pub mod service;
 pub mod setup;
 pub mod signals;

@@ -3,6 +3,7 @@
 //! ```text
 //! learner train --env xyz --method plato --steps N --seed S --out runs/NAME [--config F] [--resume]
 //! learner eval --run runs/NAME --specs reach_avoid|finite|infinite --episodes 512 [--unseen] [--render]
+//! learner report --run runs/NAME-s1 --run runs/NAME-s2 --specs finite [--out DIR]
 //! ```
 
 use std::path::PathBuf;
@@ -16,6 +17,7 @@ use learner::checkpoint;
 use learner::eval::{
     EvalRequest, custom_template, evaluate_kind, evaluate_templates, load_policy, table,
 };
+use learner::report::{self, Group, kind_name};
 use learner::train::{TrainOptions, train};
 use policy::{Method, NetConfig};
 
@@ -36,6 +38,16 @@ enum Specs {
     ReachAvoid,
     Finite,
     Infinite,
+}
+
+impl Specs {
+    fn kind(self) -> SpecKind {
+        match self {
+            Specs::ReachAvoid => SpecKind::ReachAvoid,
+            Specs::Finite => SpecKind::Finite,
+            Specs::Infinite => SpecKind::Infinite,
+        }
+    }
 }
 
 /// What to train, shared by `train` and `serve`.
@@ -195,6 +207,32 @@ enum Command {
         #[arg(long, default_value = "latest")]
         weights: String,
     },
+    /// Several runs (seeds) of one or more methods as the paper reports them: mean ± std across
+    /// seeds per specification, from the evaluation files `learner eval` wrote, and the
+    /// in-training evaluation curves with a 95% confidence band.
+    Report {
+        /// A run directory of the one group (repeatable), labelled by its method.
+        #[arg(long = "run", value_name = "DIR")]
+        runs: Vec<PathBuf>,
+        /// A labelled group, one column of the tables (repeatable):
+        /// `LABEL=DIR[,DIR…][@unseen][@best]`, e.g. 'PlatoLTL (Unseen)=results/a,results/b@unseen'.
+        #[arg(long = "group", value_name = "SPEC")]
+        groups: Vec<String>,
+        #[arg(long, value_enum, default_value_t = Specs::ReachAvoid)]
+        specs: Specs,
+        /// The `--run` group's evaluations on unseen propositions.
+        #[arg(long)]
+        unseen: bool,
+        /// The `--run` group's evaluations of these weights (`latest`, `best`).
+        #[arg(long, default_value = "latest")]
+        weights: String,
+        /// Write report.md, report.json and curves.png here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The curves' shaded band.
+        #[arg(long, value_enum, default_value_t = report::Band::Ci95)]
+        band: report::Band,
+    },
 }
 
 fn run(cli: Cli) -> Result<(), String> {
@@ -263,13 +301,10 @@ fn run(cli: Cli) -> Result<(), String> {
             )
             .map_err(|e| e.to_string())?;
             let env = env_of(&run)?;
-            let weights = checkpoint::select_weights(&run, &weights)?;
+            let weights_arg = weights;
+            let weights = checkpoint::select_weights(&run, &weights_arg)?;
             let mut policy = load_policy(&net, &weights)?;
-            let kind = match specs {
-                Specs::ReachAvoid => SpecKind::ReachAvoid,
-                Specs::Finite => SpecKind::Finite,
-                Specs::Infinite => SpecKind::Infinite,
-            };
+            let kind = specs.kind();
             let props = if unseen {
                 PropSetKind::Unseen
             } else if matches!(env, EnvKind::Xyz | EnvKind::Xyxy) {
@@ -307,18 +342,71 @@ fn run(cli: Cli) -> Result<(), String> {
                 }
             }
             let json = serde_json::to_string_pretty(&results).map_err(|e| e.to_string())?;
-            let name = format!("eval-{name}{}.json", if unseen { "-unseen" } else { "" });
-            std::fs::write(run.join(&name), json).map_err(|e| e.to_string())?;
+            let file = run.join(report::eval_file_name(name, unseen, &weights_arg));
+            std::fs::write(&file, json).map_err(|e| format!("writing {}: {e}", file.display()))?;
+            let mut md = String::new();
+            for k in [SpecKind::ReachAvoid, SpecKind::Finite, SpecKind::Infinite] {
+                let of_kind: Vec<_> = results.iter().filter(|r| r.kind == k).cloned().collect();
+                if !of_kind.is_empty() {
+                    md.push_str(&table(&of_kind, k));
+                }
+            }
+            let file = file.with_extension("md");
+            std::fs::write(&file, md).map_err(|e| format!("writing {}: {e}", file.display()))?;
             Ok(())
         }
-    }
-}
-
-fn kind_name(k: SpecKind) -> &'static str {
-    match k {
-        SpecKind::ReachAvoid => "reach_avoid",
-        SpecKind::Finite => "finite",
-        SpecKind::Infinite => "infinite",
+        Command::Report {
+            runs,
+            groups,
+            specs,
+            unseen,
+            weights,
+            out,
+            band,
+        } => {
+            let mut all = Vec::new();
+            if !runs.is_empty() {
+                let net = std::fs::read_to_string(runs[0].join("net.json"))
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<NetConfig>(&t).ok());
+                let label = net.map_or("runs".to_string(), |n| n.method.to_string());
+                all.push(Group {
+                    label,
+                    runs,
+                    unseen,
+                    weights,
+                });
+            }
+            for g in &groups {
+                all.push(Group::parse(g)?);
+            }
+            let kind = kind_name(specs.kind());
+            let rep = report::build(&all, kind)?;
+            let md = report::markdown(&rep);
+            print!("{md}");
+            if let Some(dir) = out {
+                std::fs::create_dir_all(&dir)
+                    .map_err(|e| format!("creating {}: {e}", dir.display()))?;
+                let write = |name: &str, bytes: &[u8]| {
+                    let p = dir.join(name);
+                    std::fs::write(&p, bytes).map_err(|e| format!("writing {}: {e}", p.display()))
+                };
+                write("report.md", md.as_bytes())?;
+                let json = serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?;
+                write("report.json", json.as_bytes())?;
+                if !rep.curves.is_empty() {
+                    let path = dir.join("curves.png");
+                    report::plot_curves(
+                        &rep.curves,
+                        band,
+                        "reach-avoid evaluation during training",
+                        &path,
+                    )?;
+                    println!("\nwrote {}", path.display());
+                }
+            }
+            Ok(())
+        }
     }
 }
 
@@ -334,13 +422,14 @@ fn env_of(run: &std::path::Path) -> Result<EnvKind, String> {
 }
 
 fn main() -> ExitCode {
-    policy::heap::keep_freed_tensor_memory();
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
         )
         .with_writer(std::io::stderr)
         .init();
+    // Before any thread starts (mallopt is not thread-safe), after logging is up.
+    policy::heap::configure_from_env();
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
