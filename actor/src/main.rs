@@ -166,7 +166,6 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    policy::heap::keep_freed_tensor_memory();
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .with_env_filter(
@@ -174,6 +173,8 @@ fn main() -> ExitCode {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
         )
         .init();
+    // Before any thread starts (mallopt is not thread-safe), after logging is up.
+    policy::heap::configure_from_env();
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

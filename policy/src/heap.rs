@@ -23,6 +23,27 @@ pub fn keep_freed_tensor_memory() -> bool {
     }
 }
 
+/// The environment variable that keeps glibc's default heap settings (`PLATO_HEAP=default`):
+/// a lower peak resident memory for slower large-tensor steps.
+pub const HEAP_ENV: &str = "PLATO_HEAP";
+
+/// What a network process does at start: [`keep_freed_tensor_memory`], unless
+/// `PLATO_HEAP=default` asks for glibc's defaults. Returns whether the settings took; an
+/// unknown value is a warning and the settings apply.
+pub fn configure_from_env() -> bool {
+    match std::env::var(HEAP_ENV).ok().as_deref() {
+        Some("default") => {
+            tracing::info!("{HEAP_ENV}=default: glibc's default heap settings");
+            false
+        }
+        None | Some("") | Some("keep") => keep_freed_tensor_memory(),
+        Some(other) => {
+            tracing::warn!("{HEAP_ENV}={other:?} is neither 'default' nor 'keep'; using 'keep'");
+            keep_freed_tensor_memory()
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
