@@ -40,6 +40,10 @@ pub struct PpoConfig {
     /// code keeps it constant).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub anneal_lr: bool,
+    /// Decay the entropy coefficient linearly to 0 over `total_steps` (an entropy schedule;
+    /// the paper keeps it constant).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub anneal_ent: bool,
 }
 
 impl PpoConfig {
@@ -64,6 +68,7 @@ impl PpoConfig {
             clip_vloss: true,
             bootstrap_truncated: false,
             anneal_lr: false,
+            anneal_ent: false,
         }
     }
 
@@ -105,9 +110,22 @@ impl PpoConfig {
         if !self.anneal_lr {
             return self.learning_rate;
         }
+        self.learning_rate * self.remaining(update)
+    }
+
+    /// The entropy coefficient of update `update`: constant, or with `anneal_ent` the same
+    /// linear decay as `anneal_lr`.
+    pub fn ent_coef_at(&self, update: u64) -> f32 {
+        if !self.anneal_ent {
+            return self.ent_coef;
+        }
+        (self.ent_coef as f64 * self.remaining(update)) as f32
+    }
+
+    /// `1 − update / updates` in [0, 1], `updates` the run's updates over `total_steps`.
+    fn remaining(&self, update: u64) -> f64 {
         let updates = (self.total_steps as f64 / self.batch_size().max(1) as f64).ceil();
-        let frac = 1.0 - update as f64 / updates.max(1.0);
-        self.learning_rate * frac.clamp(0.0, 1.0)
+        (1.0 - update as f64 / updates.max(1.0)).clamp(0.0, 1.0)
     }
 
     pub fn validate(&self) -> Result<(), String> {
@@ -335,5 +353,12 @@ mod tests {
         assert!(toml::to_string(&c).unwrap().contains("anneal_lr = true"));
         c.anneal_lr = false;
         assert!(!toml::to_string(&c).unwrap().contains("anneal_lr"));
+        // The entropy schedule, the same decay, independently switched.
+        assert_eq!(c.ent_coef_at(5), c.ent_coef);
+        c.anneal_ent = true;
+        assert!((c.ent_coef_at(5) - 0.5 * c.ent_coef).abs() < 1e-9);
+        assert_eq!(c.ent_coef_at(10), 0.0);
+        assert_eq!(c.learning_rate_at(5), c.learning_rate);
+        assert!(toml::to_string(&c).unwrap().contains("anneal_ent = true"));
     }
 }

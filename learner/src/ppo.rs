@@ -262,6 +262,7 @@ impl Ppo {
         };
         let mb = c.minibatch_size.min(n).max(1);
         let learning_rate = c.learning_rate_at(self.version);
+        let ent_coef = c.ent_coef_at(self.version);
         let mut order: Vec<usize> = (0..n).collect();
         let (mut sum_pg, mut sum_v, mut sum_ent, mut sum_kl, mut sum_clip, mut sum_norm, mut steps) =
             (0f32, 0f32, 0f32, 0f32, 0f32, 0f32, 0f32);
@@ -376,7 +377,7 @@ impl Ppo {
                     (new_v - ret_t).powf_scalar(2.0).mean().mul_scalar(0.5)
                 };
                 let ent = entropy.mean();
-                let loss = pg_loss.clone() - ent.clone().mul_scalar(c.ent_coef)
+                let loss = pg_loss.clone() - ent.clone().mul_scalar(ent_coef)
                     + v_loss.clone().mul_scalar(c.vf_coef);
 
                 // The step's statistics first: a non-finite loss (or one that overflows in a
