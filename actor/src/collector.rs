@@ -44,7 +44,6 @@ pub fn task_context(task: &Task) -> Context {
 /// One actor's environments, curriculum and policy copy.
 pub struct Collector {
     pub actor_id: u32,
-    env: EnvConfig,
     vec: VecEnv,
     curriculum: Curriculum,
     policy: InferencePolicy,
@@ -71,7 +70,6 @@ impl Collector {
         let width = vec.action_space().width();
         Collector {
             actor_id,
-            env: env.clone(),
             vec,
             curriculum,
             policy: InferencePolicy::new(net, seed),
@@ -81,16 +79,6 @@ impl Collector {
             actions: vec![0.0; num_envs * width],
             eps: vec![false; num_envs],
         }
-    }
-
-    /// Restarts every episode with environments and sampling seeded by `seed` (the curriculum
-    /// keeps its state). Used at checkpoint boundaries so resumed runs continue exactly.
-    pub fn reseed(&mut self, seed: u64) {
-        let n = self.vec.num_envs();
-        self.vec = VecEnv::new(&self.env, n, seed, &mut self.curriculum);
-        self.contexts = (0..n).map(|i| task_context(self.vec.task(i))).collect();
-        self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0xac70);
-        self.eps.iter_mut().for_each(|e| *e = false);
     }
 
     /// Loads versioned weights; returns the version.
@@ -104,16 +92,8 @@ impl Collector {
         &self.policy.net
     }
 
-    pub fn policy_version(&self) -> u64 {
-        self.policy.version()
-    }
-
     pub fn curriculum(&self) -> &Curriculum {
         &self.curriculum
-    }
-
-    pub fn curriculum_mut(&mut self) -> &mut Curriculum {
-        &mut self.curriculum
     }
 
     pub fn num_envs(&self) -> usize {

@@ -210,10 +210,10 @@ fn run(cli: Cli) -> Result<(), String> {
             asynchronous,
             eval_episodes,
         } => {
-            let props = if continuous || matches!(env, EnvKind::Xyz | EnvKind::Xyxy) {
+            let props = if continuous {
                 PropSetKind::Continuous
             } else {
-                PropSetKind::Train
+                PropSetKind::default_for(env)
             };
             let cfg = actor::service::ActorConfig {
                 id,

@@ -44,6 +44,18 @@ pub enum PropSetKind {
     Continuous,
 }
 
+impl PropSetKind {
+    /// The set an environment trains and evaluates on unless told otherwise: the continuous
+    /// set for XYZ/XYXY (the paper trains them on continuous positions), the discrete
+    /// training set for RGBZone and FalloutWorld.
+    pub fn default_for(env: crate::EnvKind) -> PropSetKind {
+        match env {
+            crate::EnvKind::Xyz | crate::EnvKind::Xyxy => PropSetKind::Continuous,
+            _ => PropSetKind::Train,
+        }
+    }
+}
+
 impl std::str::FromStr for PropSetKind {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {

@@ -2,7 +2,7 @@
 //!
 //! [`VecEnv`] owns N environments of one kind, one RNG per slot (ChaCha8, seed `seed`,
 //! stream = slot index, so slot `i` behaves identically whatever N is), the current task of
-//! each slot, and contiguous buffers the learner reads without copying:
+//! each slot, and contiguous buffers, which the collector copies into its trajectory batch:
 //! - observations `N × obs_len` ([`VecEnv::obs`], layout per [`ObsSpace`]);
 //! - rewards, `terminated` (task met or violated), `truncated` (step cap), `changed` (the
 //!   task's current step or LDBA state changed, or a new episode began: re-embed the sequence);
@@ -220,15 +220,6 @@ impl VecEnv {
         self.bind(i);
     }
 
-    /// Starts a new episode in every slot (episodes in progress are dropped unreported).
-    pub fn reset(&mut self, source: &mut dyn TaskSource) {
-        self.pending.clear();
-        self.pending_base = self.next_start;
-        for i in 0..self.envs.len() {
-            self.begin(i, source);
-        }
-    }
-
     /// Records the end of slot `i`'s episode and reports every end whose predecessors (by
     /// start) have all been reported.
     fn report(&mut self, end: EpisodeEnd, source: &mut dyn TaskSource) {
@@ -369,11 +360,6 @@ impl VecEnv {
 
     pub fn task(&self, i: usize) -> &Task {
         &self.tasks[i]
-    }
-
-    /// Mutable access, e.g. to choose an LTL task's ε-target.
-    pub fn task_mut(&mut self, i: usize) -> &mut Task {
-        &mut self.tasks[i]
     }
 
     pub fn env(&self, i: usize) -> &AnyEnv {

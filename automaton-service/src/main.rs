@@ -18,9 +18,10 @@ use automaton_service::alloc::CountingAllocator;
 use automaton_service::budget::{parse_bytes, parse_duration};
 use automaton_service::output::{dot, hoa, json};
 use automaton_service::service::{AutomatonService, ServiceConfig};
-use automaton_service::{Constraint, Error, Ldba, Options, SequenceOptions, translate};
+use automaton_service::{Error, Ldba, Options, SequenceOptions, translate};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use proto::BoolFormula;
+use proto::Constraint;
 
 // Counts the heap, so that `serve --max-memory` can stop work before the heap passes it.
 #[global_allocator]

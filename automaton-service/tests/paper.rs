@@ -9,7 +9,8 @@
 //! allowed assignment.
 
 use automaton_service::sequences::Transition;
-use automaton_service::{Constraint, Ldba, Options, SequenceOptions, sequences, translate};
+use automaton_service::{Ldba, Options, SequenceOptions, sequences, translate};
+use proto::Constraint;
 use proto::Proposition;
 use proto::specs::paper_specs;
 

@@ -104,10 +104,7 @@ pub fn reach_avoid_success(
     seed: u64,
 ) -> Result<f64, String> {
     let mut policy = load_policy(net, weights)?;
-    let props = match env {
-        EnvKind::Xyz | EnvKind::Xyxy => PropSetKind::Continuous,
-        _ => PropSetKind::Train,
-    };
+    let props = PropSetKind::default_for(env);
     let req = EvalRequest {
         env,
         kind: SpecKind::ReachAvoid,

@@ -1,7 +1,7 @@
 //! `learner`: train and evaluate PlatoLTL and the paper's baselines.
 //!
 //! ```text
-//! learner train --env xyz --method plato --steps N --seed S --out runs/NAME [--config F] [--resume]
+//! learner train --env xyz --method plato --steps N --seed S --out runs/NAME [--train-config F] [--resume]
 //! learner eval --run runs/NAME --specs reach_avoid|finite|infinite --episodes 512 [--unseen] [--render]
 //! learner report --run runs/NAME-s1 --run runs/NAME-s2 --specs finite [--out DIR]
 //! ```
@@ -109,10 +109,10 @@ impl RunArgs {
         if let Some(s) = self.steps {
             config.ppo.total_steps = s;
         }
-        let props = if self.continuous || matches!(env, EnvKind::Xyz | EnvKind::Xyxy) {
+        let props = if self.continuous {
             PropSetKind::Continuous
         } else {
-            PropSetKind::Train
+            PropSetKind::default_for(env)
         };
         Ok(TrainOptions {
             env,
@@ -307,10 +307,8 @@ fn run(cli: Cli) -> Result<(), String> {
             let kind = specs.kind();
             let props = if unseen {
                 PropSetKind::Unseen
-            } else if matches!(env, EnvKind::Xyz | EnvKind::Xyxy) {
-                PropSetKind::Continuous
             } else {
-                PropSetKind::Train
+                PropSetKind::default_for(env)
             };
             let render_dir = render.then(|| run.join("eval"));
             if let Some(d) = &render_dir {

@@ -7,6 +7,9 @@
 //! - [`observation`]: the observation modules (MLP, LiDAR CNN, grid CNN);
 //! - [`model`]: the actor-critic;
 //! - [`distribution`]: the mixed continuous/ε and categorical/ε distributions;
+//! - [`layers`]: orthogonally initialised linear layers, ReLU MLPs, tensor helpers;
+//! - [`inference`]: the policy as actors run it (no gradients, cached sequence embeddings);
+//! - [`weights`]: versioned safetensors weights, atomic and finite-checked loading;
 //! - [`heap`]: allocator settings for processes that run the networks.
 
 pub mod config;

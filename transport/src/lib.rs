@@ -205,10 +205,6 @@ impl Backoff {
         std::thread::sleep(self.next);
         self.next = (self.next * 2).min(self.max);
     }
-
-    pub fn reset(&mut self) {
-        self.next = Duration::from_millis(100);
-    }
 }
 
 /// Text that came from a client, shortened for a log line: at most [`Abbrev::CHARS`]

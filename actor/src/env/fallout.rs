@@ -19,7 +19,7 @@
 //! task, and every goal is reachable from the start through cells at or under it. The map and
 //! start are redrawn until that holds.
 
-use automaton_service::Constraint;
+use proto::Constraint;
 use proto::Proposition;
 use rand::Rng;
 use std::f64::consts::PI;

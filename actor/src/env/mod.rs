@@ -28,7 +28,7 @@ use std::fmt;
 use std::str::FromStr;
 use std::sync::{Mutex, OnceLock};
 
-use automaton_service::Constraint;
+use proto::Constraint;
 use proto::Proposition;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};

@@ -20,8 +20,8 @@
 //! same square at least 0.8 from every centre, heading uniform; colours are drawn from the
 //! proposition set at least 0.3 apart; 6.64 bounds `|Δv/dt|` (`1.6·3 + 0.92·2`).
 
-use automaton_service::Constraint;
 use nalgebra::Vector2;
+use proto::Constraint;
 use proto::Proposition;
 use rand::Rng;
 use std::f64::consts::PI;

@@ -9,8 +9,8 @@
 //! Constants the paper leaves open: as XYZEnv (step 0.1, walls, start at least 0.35 — the
 //! proposition spacing — from every position of the task when one is given).
 
-use automaton_service::Constraint;
 use nalgebra::Vector2;
+use proto::Constraint;
 use proto::Proposition;
 use rand::Rng;
 

@@ -10,8 +10,8 @@
 //! box is a wall (position clipped), not a violation, since the paper names none; the start is
 //! uniform in the cube, at least 0.5 from every position of the task when one is given.
 
-use automaton_service::Constraint;
 use nalgebra::Vector3;
+use proto::Constraint;
 use proto::Proposition;
 use rand::Rng;
 

@@ -20,7 +20,8 @@
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
-use automaton_service::{Constraint, Ldba, Options, translate};
+use automaton_service::{Ldba, Options, translate};
+use proto::Constraint;
 use proto::{Ltl, ParseError, Proposition, parse_ltl};
 use rand::Rng;
 use rand::seq::SliceRandom;
