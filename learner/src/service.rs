@@ -35,6 +35,11 @@ use proto::wire::{self, Message, Reseed, Weights};
 use proto::{BatchLimits, TrajectoryBatch};
 use rand::RngCore;
 use transport::zenoh::Wait;
+use transport::zenoh::handlers::FifoChannelHandler;
+use transport::zenoh::liveliness::LivelinessToken;
+use transport::zenoh::pubsub::Subscriber;
+use transport::zenoh::query::Queryable;
+use transport::zenoh::sample::Sample;
 use transport::{Keys, Reliable, zenoh};
 
 use crate::checkpoint::{self, Checkpoint, TrainState};
@@ -96,7 +101,8 @@ fn progress_bar(show: bool, total: u64, pos: u64) -> ProgressBar {
 }
 
 /// Runs the learner on `session` until the step budget is spent or `stop` is set (then it
-/// checkpoints).
+/// checkpoints). One iteration: gather the batches, update, log the metrics row, then
+/// checkpoint, evaluate and publish the new weights.
 pub fn run_learner(
     session: &zenoh::Session,
     keys: &Keys,
@@ -109,72 +115,215 @@ pub fn run_learner(
     let mut net = net_config_sized(opts.run.env, opts.run.method, c.sizes(opts.run.env)?);
     net.std_head = c.std_head;
     let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.run.seed);
-    let mut curricula: BTreeMap<u32, String> = BTreeMap::new();
-    let (mut update, mut step, mut elapsed) = (0u64, 0u64, 0.0f64);
-    // Actors restart their episodes at checkpoint boundaries; a resume restarts at the last.
-    let mut reseed: Option<Reseed> = Some(Reseed {
-        epoch: 0,
-        curricula: Vec::new(),
-    });
-    if opts.run.resume {
-        let ck = checkpoint::load(&opts.run.out)?;
-        if ck.state.env != opts.run.env.name() || ck.state.method != opts.run.method.name() {
-            return Err(format!(
-                "checkpoint in {} is {} on {}, not {} on {}",
-                opts.run.out.display(),
-                ck.state.method,
-                ck.state.env,
-                opts.run.method,
-                opts.run.env
-            ));
-        }
-        ppo.load_weights(&ck.weights).map_err(|e| e.to_string())?;
-        ppo.load_optimizer_state(&ck.optimizer)?;
-        ppo.set_rng(ck.state.ppo_rng.clone());
-        update = ck.state.update;
-        step = ck.state.step;
-        elapsed = ck.state.elapsed_seconds;
-        for (i, s) in ck.state.curricula.iter().enumerate() {
-            if let Ok(json) = serde_json::to_string(s) {
-                curricula.insert(i as u32, json);
-            }
-        }
-        reseed = Some(Reseed {
-            epoch: update,
-            curricula: curricula.iter().map(|(a, s)| (*a, s.clone())).collect(),
-        });
-        tracing::info!(update, version = ppo.version, "resuming from checkpoint");
-    }
+    let Start {
+        mut update,
+        mut step,
+        elapsed,
+        mut curricula,
+        reseed,
+    } = restore(opts, &mut ppo)?;
     let first_update = update;
     write_run_files(opts, &net)?;
     let resume_at = opts.run.resume.then_some(ResumePoint { update, step });
     let mut log = MetricsLog::open(&opts.run.out, resume_at).map_err(|e| e.to_string())?;
-    let mut stats = if opts.run.resume {
-        LearnerStats::load(&opts.run.out)
-    } else {
-        LearnerStats::default()
-    };
-    (stats.updates, stats.steps, stats.version) = (update, step, ppo.version);
-    stats.interrupted = false;
-    let curriculum = CurriculumConfig::paper(opts.run.env);
-    let limits = BatchLimits {
-        obs_len: net.obs.len(),
-        action: net.action,
-        predicates: net.predicates.clone(),
-        // Actors run with the configuration's time limit (launch.sh, docker-compose); the
-        // environment's own cap is the default of `actor serve`.
-        max_episode_length: u32::try_from(
-            c.ppo
-                .max_episode_length
-                .max(actor::AnyEnv::by_kind(opts.run.env).max_steps()),
-        )
-        .unwrap_or(u32::MAX),
-        num_stages: u32::try_from(curriculum.stages.len()).unwrap_or(u32::MAX),
-    };
+    let mut stats = StatsFile::open(opts, update, step, ppo.version);
+    let endpoints = declare_endpoints(session, keys)?;
+    let intake = Intake::new(session, keys, opts, &net, &endpoints);
 
-    // zenoh: weights out, trajectories and liveliness in.
-    let instance = rand::rng().next_u64();
-    let _token = session
+    let total = c.ppo.total_steps;
+    let bar = progress_bar(opts.run.progress, total, step);
+    let start = Instant::now();
+    endpoints.publish(&ppo, Some(reseed), false)?;
+    // The weights under evaluation, kept until their results arrive so the best are saved.
+    let mut evaluating: Option<Evaluation> = None;
+    let mut best = checkpoint::best_eval(&opts.run.out);
+    let mut interrupted = false;
+    while step < total {
+        let t0 = Instant::now();
+        let first = update == first_update;
+        let Some(batches) = gather_batches(
+            &intake,
+            ppo.version,
+            first,
+            stop,
+            &mut stats,
+            &mut curricula,
+        )?
+        else {
+            interrupted = true;
+            break;
+        };
+
+        let result = ppo.update(&batches);
+        update += 1;
+        let collected: u64 = batches.iter().map(|b| b.len() as u64).sum();
+        step += collected;
+
+        let seconds = elapsed + start.elapsed().as_secs_f64();
+        let row = metrics_row(update, step, seconds, t0.elapsed(), &batches, &result);
+        bar.set_position(step.min(total));
+        bar.set_message(format!(
+            "{:.0} steps/s  success {:.2}  stage {}{}",
+            row.steps_per_second,
+            row.success_rate,
+            row.stage,
+            row.eval_success
+                .map_or(String::new(), |e| format!("  eval {e:.2}"))
+        ));
+        if let Some(success) = row.eval_success
+            && let Some(e) = evaluating.take()
+            && best.is_none_or(|b| success > b)
+        {
+            checkpoint::save_best(&opts.run.out, &e.weights, e.version, e.step, success)?;
+            best = Some(success);
+        }
+        let bookkeeping = profile::span(Phase::Bookkeeping);
+        log.push(row).map_err(|e| e.to_string())?;
+        stats.stats.skipped_minibatches += result.skipped as u64;
+        stats.progress(update, step, ppo.version);
+        stats.save();
+
+        // Checkpoint, evaluate, publish.
+        let mut reseed = None;
+        if c.checkpoint_every > 0 && update % c.checkpoint_every as u64 == 0 && step < total {
+            save(opts, &ppo, update, step, seconds, &curricula)?;
+            reseed = Some(reseed_from(update, &curricula));
+        }
+        if step < total {
+            // Evaluation results come back with the next batches.
+            let evaluate = opts.run.eval_every > 0 && update % opts.run.eval_every as u64 == 0;
+            if evaluate {
+                evaluating = Some(Evaluation {
+                    version: ppo.version,
+                    step,
+                    weights: ppo.weights(),
+                });
+            }
+            drop(bookkeeping);
+            endpoints.publish(&ppo, reseed, evaluate)?;
+        }
+    }
+    bar.finish();
+    let secs = elapsed + start.elapsed().as_secs_f64();
+    // A checkpoint either way, so a finished run can be trained further with `--resume` and a
+    // larger `--steps`.
+    if interrupted {
+        tracing::info!(update, "stopping: writing a checkpoint");
+    } else {
+        std::fs::write(checkpoint::final_path(&opts.run.out), ppo.weights())
+            .map_err(|e| e.to_string())?;
+    }
+    save(opts, &ppo, update, step, secs, &curricula)?;
+    if let Err(e) = plot(
+        &log.history,
+        &format!("{} on {}", opts.run.method, opts.run.env),
+        &opts.run.out.join("curves.png"),
+    ) {
+        tracing::warn!("learning curves not drawn: {e}");
+    }
+    stats.progress(update, step, ppo.version);
+    stats.stats.interrupted = interrupted;
+    stats.save();
+    Ok(TrainSummary {
+        iterations: update - first_update,
+        updates: update,
+        steps: step,
+        seconds: secs,
+        history: log.history.clone(),
+        stale: stats.stats.stale,
+        rejected: stats.stats.rejected,
+        weights: if interrupted {
+            checkpoint::weights_path(&opts.run.out)
+        } else {
+            checkpoint::final_path(&opts.run.out)
+        },
+    })
+}
+
+/// Weights sent for evaluation, kept until the results come back with the next batches.
+struct Evaluation {
+    version: u64,
+    step: u64,
+    weights: Vec<u8>,
+}
+
+/// Where training starts: from scratch, or where the checkpoint left off.
+struct Start {
+    update: u64,
+    step: u64,
+    elapsed: f64,
+    /// Curriculum states by actor id, as JSON.
+    curricula: BTreeMap<u32, String>,
+    /// What the first weights tell actors: restart episodes (from the checkpoint's curricula).
+    reseed: Reseed,
+}
+
+/// The tell-actors-to-restart message of a checkpoint at `update`.
+fn reseed_from(update: u64, curricula: &BTreeMap<u32, String>) -> Reseed {
+    Reseed {
+        epoch: update,
+        curricula: curricula.iter().map(|(a, s)| (*a, s.clone())).collect(),
+    }
+}
+
+/// With `--resume`, loads the checkpoint's weights, optimizer state, RNG, counters and
+/// curricula into `ppo`; otherwise a fresh start. Actors restart their episodes either way.
+fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, String> {
+    if !opts.run.resume {
+        return Ok(Start {
+            update: 0,
+            step: 0,
+            elapsed: 0.0,
+            curricula: BTreeMap::new(),
+            reseed: reseed_from(0, &BTreeMap::new()),
+        });
+    }
+    let ck = checkpoint::load(&opts.run.out)?;
+    if ck.state.env != opts.run.env.name() || ck.state.method != opts.run.method.name() {
+        return Err(format!(
+            "checkpoint in {} is {} on {}, not {} on {}",
+            opts.run.out.display(),
+            ck.state.method,
+            ck.state.env,
+            opts.run.method,
+            opts.run.env
+        ));
+    }
+    ppo.load_weights(&ck.weights).map_err(|e| e.to_string())?;
+    ppo.load_optimizer_state(&ck.optimizer)?;
+    ppo.set_rng(ck.state.ppo_rng.clone());
+    let mut curricula = BTreeMap::new();
+    for (i, s) in ck.state.curricula.iter().enumerate() {
+        if let Ok(json) = serde_json::to_string(s) {
+            curricula.insert(i as u32, json);
+        }
+    }
+    let update = ck.state.update;
+    tracing::info!(update, version = ppo.version, "resuming from checkpoint");
+    Ok(Start {
+        update,
+        step: ck.state.step,
+        elapsed: ck.state.elapsed_seconds,
+        reseed: reseed_from(update, &curricula),
+        curricula,
+    })
+}
+
+/// The learner's zenoh side: weights out (published, and answered on `P/weights/latest`),
+/// trajectories and actor liveliness in. Dropping it undeclares everything.
+struct Endpoints {
+    /// Tells this process's weights from an earlier learner's after a restart.
+    instance: u64,
+    shared: Arc<Shared>,
+    weights_pub: Reliable,
+    trajectories: Subscriber<FifoChannelHandler<Sample>>,
+    _token: LivelinessToken,
+    _latest: Queryable<()>,
+    _alive: Subscriber<()>,
+}
+
+fn declare_endpoints(session: &zenoh::Session, keys: &Keys) -> Result<Endpoints, String> {
+    let token = session
         .liveliness()
         .declare_token(keys.learner_alive())
         .wait()
@@ -186,7 +335,7 @@ pub fn run_learner(
         alive: Mutex::new(BTreeSet::new()),
     });
     let s2 = shared.clone();
-    let _latest = session
+    let latest = session
         .declare_queryable(keys.weights_latest())
         .callback(move |query| {
             let bytes = s2.latest.lock().map(|b| b.clone()).unwrap_or_default();
@@ -199,7 +348,7 @@ pub fn run_learner(
         .wait()
         .map_err(|e| format!("weights queryable: {e}"))?;
     let s3 = shared.clone();
-    let _alive_sub = session
+    let alive = session
         .liveliness()
         .declare_subscriber(keys.all_actors())
         .history(true)
@@ -224,285 +373,294 @@ pub fn run_learner(
         })
         .wait()
         .map_err(|e| format!("actor liveliness subscriber: {e}"))?;
-    let traj = session
+    let trajectories = session
         .declare_subscriber(keys.all_trajectories())
         .wait()
         .map_err(|e| format!("trajectory subscriber: {e}"))?;
-    // Stats are written after every update and, while refusals come in, once a second.
-    let mut stats_dirty = false;
-    let mut stats_saved = Instant::now();
+    Ok(Endpoints {
+        instance: rand::rng().next_u64(),
+        shared,
+        weights_pub,
+        trajectories,
+        _token: token,
+        _latest: latest,
+        _alive: alive,
+    })
+}
 
-    let publish = |ppo: &Ppo, reseed: Option<Reseed>, evaluate: bool| -> Result<(), String> {
+impl Endpoints {
+    /// Publishes `ppo`'s weights and keeps them for `P/weights/latest`.
+    fn publish(&self, ppo: &Ppo, reseed: Option<Reseed>, evaluate: bool) -> Result<(), String> {
         let _time = profile::span(Phase::Publish);
         let msg = Message::Weights(Weights {
             version: ppo.version,
-            instance,
+            instance: self.instance,
             safetensors: ppo.weights(),
             reseed,
             evaluate,
         });
         let bytes = wire::encode(&msg);
-        if let Ok(mut l) = shared.latest.lock() {
+        if let Ok(mut l) = self.shared.latest.lock() {
             *l = bytes.clone();
         }
-        weights_pub
+        self.weights_pub
             .put(bytes)
             .map_err(|e| format!("publishing weights: {e}"))
-    };
+    }
+}
 
-    let total = c.ppo.total_steps;
-    let bar = progress_bar(opts.run.progress, total, step);
-    let start = Instant::now();
-    let want = c.ppo.batch_size();
-    publish(&ppo, reseed.take(), false)?;
-    // The weights under evaluation, kept until their results arrive so the best are saved.
-    let mut evaluating: Option<(u64, u64, Vec<u8>)> = None;
-    let mut best = checkpoint::best_eval(&opts.run.out);
-    let mut interrupted = false;
-    let mut first = true;
-    while step < total {
-        let t0 = Instant::now();
-        // Gather this update's batches.
-        let mut got: BTreeMap<u32, TrajectoryBatch> = BTreeMap::new();
-        let mut extra: Vec<TrajectoryBatch> = Vec::new();
-        let deadline = Instant::now() + opts.batch_timeout;
-        let mut last_log = Instant::now();
-        loop {
-            if stop.load(Ordering::Relaxed) {
-                interrupted = true;
-                break;
-            }
-            let alive = shared.alive.lock().map(|a| a.clone()).unwrap_or_default();
-            let transitions: usize = got.values().chain(&extra).map(TrajectoryBatch::len).sum();
-            let needed = if first { opts.min_actors.max(1) } else { 1 };
-            let complete = if opts.max_lag == 0 {
-                got.len() >= needed && alive.iter().all(|a| got.contains_key(a))
-            } else {
-                transitions >= want
-            };
-            if complete {
-                break;
-            }
-            if Instant::now() > deadline && !got.is_empty() {
-                let missing: Vec<&u32> = alive.iter().filter(|a| !got.contains_key(a)).collect();
-                tracing::warn!(
-                    ?missing,
-                    "batch timeout: updating with the batches that arrived"
-                );
-                break;
-            }
-            if stats_dirty && stats_saved.elapsed() > Duration::from_secs(1) {
-                save_stats(&stats, &opts.run.out);
-                (stats_dirty, stats_saved) = (false, Instant::now());
-            }
-            if last_log.elapsed() > Duration::from_secs(10) {
-                tracing::info!(
-                    version = ppo.version,
-                    alive = alive.len(),
-                    received = got.len(),
-                    "waiting for trajectories on {}",
-                    keys.all_trajectories()
-                );
-                last_log = Instant::now();
-            }
-            let waited = profile::span(Phase::Wait);
-            let received = traj.recv_timeout(Duration::from_millis(100));
-            drop(waited);
-            let _time = profile::span(Phase::Decode);
-            let sample = match received {
-                Ok(Some(s)) => s,
-                Ok(None) => continue,
-                Err(e) => return Err(format!("trajectory subscriber closed: {e}")),
-            };
-            let key = sample.key_expr().as_str();
-            // The sender is the key's last chunk, which `P/trajectories/*` matches.
-            let sender = key.rsplit('/').next().unwrap_or(key).to_string();
-            let batch = match wire::decode(&sample.payload().to_bytes()) {
-                Ok(Message::Trajectory(b)) => *b,
-                Ok(other) => {
-                    stats.refuse(
-                        &sender,
-                        "wrong_kind",
-                        &format!("a {} message on {key}", other.kind()),
-                    );
-                    stats_dirty = true;
-                    continue;
-                }
-                Err(e) => {
-                    stats.refuse(&sender, e.reason(), &e);
-                    stats_dirty = true;
-                    continue;
-                }
-            };
-            let refusal = check_batch(
-                session,
-                keys,
-                &shared,
-                &batch,
-                &sender,
-                &limits,
-                &curriculum,
-            );
-            if let Err((reason, detail)) = refusal {
-                stats.refuse(&sender, reason, &detail);
-                stats_dirty = true;
-                continue;
-            }
-            let fresh = batch.policy_version.saturating_add(opts.max_lag) >= ppo.version
-                && batch.policy_version <= ppo.version;
-            if !fresh {
-                stats.stale += 1;
-                tracing::debug!(
-                    actor = batch.actor_id,
-                    version = batch.policy_version,
-                    "dropped a stale batch"
-                );
-                continue;
-            }
-            if opts.max_lag == 0 && got.contains_key(&batch.actor_id) {
-                // A synchronous actor sends one batch per version: a second is not its own.
-                stats.refuse(
-                    &sender,
-                    "duplicate",
-                    &format!("a second batch for version {}", batch.policy_version),
-                );
-                stats_dirty = true;
-                continue;
-            }
-            stats.accepted += 1;
-            stats.actor_report(batch.actor_id, &batch.weights_refused);
-            if let Some(cs) = &batch.curriculum {
-                curricula.insert(batch.actor_id, cs.clone());
-            }
-            if opts.max_lag == 0 {
-                got.insert(batch.actor_id, batch);
-            } else {
-                extra.push(batch);
-            }
+/// `RUN/learner-stats.json` as the run goes: written after every update and, while refusals
+/// come in, at most once a second.
+struct StatsFile {
+    stats: LearnerStats,
+    dir: PathBuf,
+    dirty: bool,
+    saved: Instant,
+}
+
+impl StatsFile {
+    /// A resumed run continues the counts on file.
+    fn open(opts: &LearnerOptions, update: u64, step: u64, version: u64) -> StatsFile {
+        let mut stats = if opts.run.resume {
+            LearnerStats::load(&opts.run.out)
+        } else {
+            LearnerStats::default()
+        };
+        stats.interrupted = false;
+        let mut file = StatsFile {
+            stats,
+            dir: opts.run.out.clone(),
+            dirty: false,
+            saved: Instant::now(),
+        };
+        file.progress(update, step, version);
+        file
+    }
+
+    fn progress(&mut self, update: u64, step: u64, version: u64) {
+        (self.stats.updates, self.stats.steps, self.stats.version) = (update, step, version);
+    }
+
+    fn refuse(&mut self, sender: &str, reason: &str, detail: &dyn std::fmt::Display) {
+        self.stats.refuse(sender, reason, detail);
+        self.dirty = true;
+    }
+
+    fn save_if_due(&mut self) {
+        if self.dirty && self.saved.elapsed() > Duration::from_secs(1) {
+            self.save();
         }
-        if interrupted {
+    }
+
+    fn save(&mut self) {
+        if let Err(e) = self.stats.save(&self.dir) {
+            tracing::warn!("{e}");
+        }
+        (self.dirty, self.saved) = (false, Instant::now());
+    }
+}
+
+/// What an update's batches are checked against, and where they come from.
+struct Intake<'a> {
+    session: &'a zenoh::Session,
+    keys: &'a Keys,
+    opts: &'a LearnerOptions,
+    endpoints: &'a Endpoints,
+    limits: BatchLimits,
+    curriculum: CurriculumConfig,
+    /// Transitions an asynchronous update waits for.
+    want: usize,
+}
+
+impl<'a> Intake<'a> {
+    fn new(
+        session: &'a zenoh::Session,
+        keys: &'a Keys,
+        opts: &'a LearnerOptions,
+        net: &policy::NetConfig,
+        endpoints: &'a Endpoints,
+    ) -> Intake<'a> {
+        let c = &opts.run.config;
+        let curriculum = CurriculumConfig::paper(opts.run.env);
+        let limits = BatchLimits {
+            obs_len: net.obs.len(),
+            action: net.action,
+            predicates: net.predicates.clone(),
+            // Actors run with the configuration's time limit (launch.sh, docker-compose); the
+            // environment's own cap is the default of `actor serve`.
+            max_episode_length: u32::try_from(
+                c.ppo
+                    .max_episode_length
+                    .max(actor::AnyEnv::by_kind(opts.run.env).max_steps()),
+            )
+            .unwrap_or(u32::MAX),
+            num_stages: u32::try_from(curriculum.stages.len()).unwrap_or(u32::MAX),
+        };
+        Intake {
+            session,
+            keys,
+            opts,
+            endpoints,
+            limits,
+            curriculum,
+            want: c.ppo.batch_size(),
+        }
+    }
+}
+
+/// Gathers one update's batches for weights `version`, ordered by actor id (so a synchronous
+/// run is deterministic); `None` when `stop` was set. Synchronous: one batch per live actor
+/// (the first update waits for `min_actors`), or those that arrived by the timeout.
+/// Asynchronous: a batch's worth of transitions at most `max_lag` versions old. Every refusal
+/// is counted in `stats`; accepted batches' curriculum states go into `curricula`.
+fn gather_batches(
+    intake: &Intake<'_>,
+    version: u64,
+    first: bool,
+    stop: &AtomicBool,
+    stats: &mut StatsFile,
+    curricula: &mut BTreeMap<u32, String>,
+) -> Result<Option<Vec<TrajectoryBatch>>, String> {
+    let opts = intake.opts;
+    let shared = &intake.endpoints.shared;
+    let mut got: BTreeMap<u32, TrajectoryBatch> = BTreeMap::new();
+    let mut extra: Vec<TrajectoryBatch> = Vec::new();
+    let deadline = Instant::now() + opts.batch_timeout;
+    let mut last_log = Instant::now();
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
+        let alive = shared.alive.lock().map(|a| a.clone()).unwrap_or_default();
+        let transitions: usize = got.values().chain(&extra).map(TrajectoryBatch::len).sum();
+        let needed = if first { opts.min_actors.max(1) } else { 1 };
+        let complete = if opts.max_lag == 0 {
+            got.len() >= needed && alive.iter().all(|a| got.contains_key(a))
+        } else {
+            transitions >= intake.want
+        };
+        if complete {
             break;
         }
-        first = false;
-        let batches: Vec<TrajectoryBatch> = got.into_values().chain(extra).collect();
-        let result = ppo.update(&batches);
-        update += 1;
-        let collected: u64 = batches.iter().map(|b| b.len() as u64).sum();
-        step += collected;
-
-        let episodes: Vec<&proto::EpisodeStats> =
-            batches.iter().flat_map(|b| &b.episodes).collect();
-        let k = episodes.len().max(1) as f64;
-        let evals: Vec<f64> = batches.iter().filter_map(|b| b.eval_success).collect();
-        let dt = t0.elapsed().as_secs_f64();
-        let row = Row {
-            update,
-            step,
-            seconds: elapsed + start.elapsed().as_secs_f64(),
-            steps_per_second: collected as f64 / dt.max(1e-9),
-            episodes: episodes.len(),
-            success_rate: episodes.iter().filter(|e| e.success).count() as f64 / k,
-            mean_return: episodes.iter().map(|e| f64::from(e.ret)).sum::<f64>() / k,
-            mean_length: episodes.iter().map(|e| f64::from(e.length)).sum::<f64>() / k,
-            stage: batches
-                .iter()
-                .map(|b| b.stage as usize + 1)
-                .min()
-                .unwrap_or(1),
-            policy_loss: f64::from(result.policy_loss),
-            value_loss: f64::from(result.value_loss),
-            entropy: f64::from(result.entropy),
-            approx_kl: f64::from(result.approx_kl),
-            clip_fraction: f64::from(result.clip_fraction),
-            grad_norm: f64::from(result.grad_norm),
-            explained_variance: f64::from(result.explained_variance),
-            eval_success: (!evals.is_empty())
-                .then(|| evals.iter().sum::<f64>() / evals.len() as f64),
+        if Instant::now() > deadline && !got.is_empty() {
+            let missing: Vec<&u32> = alive.iter().filter(|a| !got.contains_key(a)).collect();
+            tracing::warn!(
+                ?missing,
+                "batch timeout: updating with the batches that arrived"
+            );
+            break;
+        }
+        stats.save_if_due();
+        if last_log.elapsed() > Duration::from_secs(10) {
+            tracing::info!(
+                version,
+                alive = alive.len(),
+                received = got.len(),
+                "waiting for trajectories on {}",
+                intake.keys.all_trajectories()
+            );
+            last_log = Instant::now();
+        }
+        let waited = profile::span(Phase::Wait);
+        let received = intake
+            .endpoints
+            .trajectories
+            .recv_timeout(Duration::from_millis(100));
+        drop(waited);
+        let _time = profile::span(Phase::Decode);
+        let sample = match received {
+            Ok(Some(s)) => s,
+            Ok(None) => continue,
+            Err(e) => return Err(format!("trajectory subscriber closed: {e}")),
         };
-        bar.set_position(step.min(total));
-        bar.set_message(format!(
-            "{:.0} steps/s  success {:.2}  stage {}{}",
-            row.steps_per_second,
-            row.success_rate,
-            row.stage,
-            row.eval_success
-                .map_or(String::new(), |e| format!("  eval {e:.2}"))
-        ));
-        if let Some(success) = row.eval_success
-            && let Some((version, at_step, weights)) = evaluating.take()
-            && best.is_none_or(|b| success > b)
-        {
-            checkpoint::save_best(&opts.run.out, &weights, version, at_step, success)?;
-            best = Some(success);
-        }
-        let bookkeeping = profile::span(Phase::Bookkeeping);
-        log.push(row).map_err(|e| e.to_string())?;
-        stats.skipped_minibatches += result.skipped as u64;
-        (stats.updates, stats.steps, stats.version) = (update, step, ppo.version);
-        save_stats(&stats, &opts.run.out);
-        (stats_dirty, stats_saved) = (false, Instant::now());
-
-        let boundary =
-            c.checkpoint_every > 0 && update % c.checkpoint_every as u64 == 0 && step < total;
-        if boundary {
-            save(
-                opts,
-                &ppo,
-                update,
-                step,
-                elapsed + start.elapsed().as_secs_f64(),
-                &curricula,
-            )?;
-            reseed = Some(Reseed {
-                epoch: update,
-                curricula: curricula.iter().map(|(a, s)| (*a, s.clone())).collect(),
-            });
-        }
-        if step < total {
-            // Evaluation results come back with the next batches.
-            let evaluate = opts.run.eval_every > 0 && update % opts.run.eval_every as u64 == 0;
-            if evaluate {
-                evaluating = Some((ppo.version, step, ppo.weights()));
+        let key = sample.key_expr().as_str();
+        // The sender is the key's last chunk, which `P/trajectories/*` matches.
+        let sender = key.rsplit('/').next().unwrap_or(key).to_string();
+        let batch = match wire::decode(&sample.payload().to_bytes()) {
+            Ok(Message::Trajectory(b)) => *b,
+            Ok(other) => {
+                let detail = format!("a {} message on {key}", other.kind());
+                stats.refuse(&sender, "wrong_kind", &detail);
+                continue;
             }
-            drop(bookkeeping);
-            publish(&ppo, reseed.take(), evaluate)?;
+            Err(e) => {
+                stats.refuse(&sender, e.reason(), &e);
+                continue;
+            }
+        };
+        if let Err((reason, detail)) = check_batch(intake, &batch, &sender) {
+            stats.refuse(&sender, reason, &detail);
+            continue;
+        }
+        let fresh = batch.policy_version.saturating_add(opts.max_lag) >= version
+            && batch.policy_version <= version;
+        if !fresh {
+            stats.stats.stale += 1;
+            tracing::debug!(
+                actor = batch.actor_id,
+                version = batch.policy_version,
+                "dropped a stale batch"
+            );
+            continue;
+        }
+        if opts.max_lag == 0 && got.contains_key(&batch.actor_id) {
+            // A synchronous actor sends one batch per version: a second is not its own.
+            let detail = format!("a second batch for version {}", batch.policy_version);
+            stats.refuse(&sender, "duplicate", &detail);
+            continue;
+        }
+        stats.stats.accepted += 1;
+        stats
+            .stats
+            .actor_report(batch.actor_id, &batch.weights_refused);
+        if let Some(cs) = &batch.curriculum {
+            curricula.insert(batch.actor_id, cs.clone());
+        }
+        if opts.max_lag == 0 {
+            got.insert(batch.actor_id, batch);
+        } else {
+            extra.push(batch);
         }
     }
-    bar.finish();
-    let secs = elapsed + start.elapsed().as_secs_f64();
-    // A checkpoint either way, so a finished run can be trained further with `--resume` and a
-    // larger `--steps`.
-    if interrupted {
-        tracing::info!(update, "stopping: writing a checkpoint");
-    } else {
-        std::fs::write(checkpoint::final_path(&opts.run.out), ppo.weights())
-            .map_err(|e| e.to_string())?;
+    Ok(Some(got.into_values().chain(extra).collect()))
+}
+
+/// The metrics row of update `update`: its episodes, evaluation and PPO statistics.
+fn metrics_row(
+    update: u64,
+    step: u64,
+    seconds: f64,
+    took: Duration,
+    batches: &[TrajectoryBatch],
+    result: &crate::ppo::UpdateStats,
+) -> Row {
+    let collected: u64 = batches.iter().map(|b| b.len() as u64).sum();
+    let episodes: Vec<&proto::EpisodeStats> = batches.iter().flat_map(|b| &b.episodes).collect();
+    let k = episodes.len().max(1) as f64;
+    let evals: Vec<f64> = batches.iter().filter_map(|b| b.eval_success).collect();
+    Row {
+        update,
+        step,
+        seconds,
+        steps_per_second: collected as f64 / took.as_secs_f64().max(1e-9),
+        episodes: episodes.len(),
+        success_rate: episodes.iter().filter(|e| e.success).count() as f64 / k,
+        mean_return: episodes.iter().map(|e| f64::from(e.ret)).sum::<f64>() / k,
+        mean_length: episodes.iter().map(|e| f64::from(e.length)).sum::<f64>() / k,
+        stage: batches
+            .iter()
+            .map(|b| b.stage as usize + 1)
+            .min()
+            .unwrap_or(1),
+        policy_loss: f64::from(result.policy_loss),
+        value_loss: f64::from(result.value_loss),
+        entropy: f64::from(result.entropy),
+        approx_kl: f64::from(result.approx_kl),
+        clip_fraction: f64::from(result.clip_fraction),
+        grad_norm: f64::from(result.grad_norm),
+        explained_variance: f64::from(result.explained_variance),
+        eval_success: (!evals.is_empty()).then(|| evals.iter().sum::<f64>() / evals.len() as f64),
     }
-    save(opts, &ppo, update, step, secs, &curricula)?;
-    if let Err(e) = plot(
-        &log.history,
-        &format!("{} on {}", opts.run.method, opts.run.env),
-        &opts.run.out.join("curves.png"),
-    ) {
-        tracing::warn!("learning curves not drawn: {e}");
-    }
-    (stats.updates, stats.steps, stats.version) = (update, step, ppo.version);
-    stats.interrupted = interrupted;
-    save_stats(&stats, &opts.run.out);
-    Ok(TrainSummary {
-        iterations: update - first_update,
-        updates: update,
-        steps: step,
-        seconds: secs,
-        history: log.history.clone(),
-        stale: stats.stale,
-        rejected: stats.rejected,
-        weights: if interrupted {
-            checkpoint::weights_path(&opts.run.out)
-        } else {
-            checkpoint::final_path(&opts.run.out)
-        },
-    })
 }
 
 fn write_run_files(opts: &LearnerOptions, net: &policy::NetConfig) -> Result<(), String> {
@@ -566,23 +724,14 @@ fn save(
     )
 }
 
-fn save_stats(stats: &LearnerStats, run: &std::path::Path) {
-    if let Err(e) = stats.save(run) {
-        tracing::warn!("{e}");
-    }
-}
-
 /// Whether a decoded batch may count, or the reason and detail of its refusal: its key and body
 /// name the same actor, a live one, and it fits this environment and curriculum.
 fn check_batch(
-    session: &zenoh::Session,
-    keys: &Keys,
-    shared: &Shared,
+    intake: &Intake<'_>,
     batch: &TrajectoryBatch,
     sender: &str,
-    limits: &BatchLimits,
-    curriculum: &CurriculumConfig,
 ) -> Result<(), (&'static str, String)> {
+    let (session, keys, shared) = (intake.session, intake.keys, &*intake.endpoints.shared);
     if Keys::actor_of(sender) != Some(batch.actor_id) {
         return Err((
             "key_mismatch",
@@ -599,11 +748,13 @@ fn check_batch(
             format!("actor {} has no liveliness token", batch.actor_id),
         ));
     }
-    batch.validate_for(limits).map_err(|e| ("invalid", e))?;
+    batch
+        .validate_for(&intake.limits)
+        .map_err(|e| ("invalid", e))?;
     if let Some(json) = &batch.curriculum {
         serde_json::from_str::<CurriculumState>(json)
             .map_err(|e| e.to_string())
-            .and_then(|st| st.check(curriculum))
+            .and_then(|st| st.check(&intake.curriculum))
             .map_err(|e| ("invalid", format!("curriculum state: {e}")))?;
     }
     Ok(())
