@@ -253,151 +253,38 @@ impl Ppo {
             self.flatten(batches)
         };
         let n = data.values.len();
-        let obs_len = self.net.obs.len();
-        let width = self.net.action.width();
-        let discrete = matches!(self.net.action, ActionSpace::Discrete { .. });
-        let eps_index = match self.net.action {
-            ActionSpace::Discrete { n } => n as f32,
-            ActionSpace::Continuous { .. } => 0.0,
-        };
         let mb = c.minibatch_size.min(n).max(1);
         let learning_rate = c.learning_rate_at(self.version);
         let ent_coef = c.ent_coef_at(self.version);
         let mut order: Vec<usize> = (0..n).collect();
-        let (mut sum_pg, mut sum_v, mut sum_ent, mut sum_kl, mut sum_clip, mut sum_norm, mut steps) =
-            (0f32, 0f32, 0f32, 0f32, 0f32, 0f32, 0f32);
-        let mut skipped = 0usize;
+        let mut sums = [0f32; 6]; // policy, value, entropy, KL, clip fraction, gradient norm
+        let (mut steps, mut skipped) = (0usize, 0usize);
 
         for _epoch in 0..c.epochs {
             order.shuffle(&mut self.rng);
             for chunk in order.chunks(mb) {
-                // Gather the minibatch; contexts are encoded once each.
                 let forward_time = profile::span(Phase::Forward);
-                let m = chunk.len();
-                let mut local: FxHashMap<usize, usize> = FxHashMap::default();
-                let mut used: Vec<usize> = Vec::new();
-                let ctx_of: Vec<i64> = chunk
-                    .iter()
-                    .map(|&i| {
-                        let g = data.context_of[i];
-                        *local.entry(g).or_insert_with(|| {
-                            used.push(g);
-                            used.len() - 1
-                        }) as i64
-                    })
-                    .collect();
-                let contexts: Vec<TaskContext<'_>> = used
-                    .iter()
-                    .map(|&g| TaskContext {
-                        sequence: &data.contexts[g].sequence,
-                        props: &data.contexts[g].props,
-                    })
-                    .collect();
-                let enc =
-                    EncodedTensors::new(&self.net, &encode(&self.net, &contexts), &self.device);
-                let mut obs = Vec::with_capacity(m * obs_len);
-                let mut acts = Vec::with_capacity(m * width);
-                for &i in chunk {
-                    obs.extend_from_slice(&data.obs[i * obs_len..(i + 1) * obs_len]);
-                    acts.extend_from_slice(&data.actions[i * width..(i + 1) * width]);
-                }
-                let pick = |v: &Vec<f32>| chunk.iter().map(|&i| v[i]).collect::<Vec<f32>>();
-                let mask =
-                    |v: &Vec<bool>| chunk.iter().map(|&i| f32::from(v[i])).collect::<Vec<f32>>();
-                let mut adv = pick(&data.advantages);
-                if c.norm_adv && m > 1 {
-                    let mean = adv.iter().sum::<f32>() / m as f32;
-                    let var = adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>() / (m - 1) as f32;
-                    let std = var.sqrt() + 1e-8;
-                    adv.iter_mut().for_each(|a| *a = (*a - mean) / std);
-                }
-                let dev = &self.device;
-                let obs_t = floats(obs, [m, obs_len], dev);
-                let took_t = floats(mask(&data.took_eps), [m, 1], dev);
-                let allowed_t = floats(mask(&data.allowed), [m, 1], dev);
-                let old_lp = floats(pick(&data.log_probs), [m], dev);
-                let adv_t = floats(adv, [m], dev);
-                let ret_t = floats(pick(&data.returns), [m], dev);
-                let old_v = floats(pick(&data.values), [m], dev);
-
-                // New log-probabilities, entropies and values.
-                let out = self.model.forward(obs_t, &enc, ints(ctx_of, dev));
-                let (new_lp, entropy) = if discrete {
-                    let idx: Vec<i64> = chunk
-                        .iter()
-                        .map(|&i| {
-                            if data.took_eps[i] {
-                                eps_index as i64
-                            } else {
-                                data.actions[i * width] as i64
-                            }
-                        })
-                        .collect();
-                    let idx = Tensor::<2, Int>::from_data(TensorData::new(idx, [m, 1]), dev);
-                    let masked = mask_logits(out.head, allowed_t);
-                    (
-                        discrete_log_prob(masked.clone(), idx),
-                        discrete_entropy(masked),
-                    )
-                } else {
-                    let (std, eps) = match (out.std, out.eps_logit) {
-                        (Some(s), Some(e)) => (s, e),
-                        _ => unreachable!("continuous heads"),
-                    };
-                    let a_t = floats(acts, [m, width], dev);
-                    (
-                        continuous_log_prob(
-                            out.head,
-                            std.clone(),
-                            eps.clone(),
-                            a_t,
-                            took_t,
-                            allowed_t.clone(),
-                        ),
-                        continuous_entropy(std, eps, allowed_t),
-                    )
-                };
-                let log_ratio = new_lp - old_lp;
-                let ratio = log_ratio.clone().exp();
-
-                // Clipped surrogate objective.
-                let pg1 = adv_t.clone().neg() * ratio.clone();
-                let pg2 = adv_t.neg() * ratio.clone().clamp(1.0 - c.clip_coef, 1.0 + c.clip_coef);
-                let pg_loss = pg1.max_pair(pg2).mean();
-
-                // Value loss, clipped around the old values.
-                let new_v = out.value;
-                let v_loss = if c.clip_vloss {
-                    let unclipped = (new_v.clone() - ret_t.clone()).powf_scalar(2.0);
-                    let clipped_v =
-                        old_v.clone() + (new_v - old_v).clamp(-c.clip_coef, c.clip_coef);
-                    let clipped = (clipped_v - ret_t).powf_scalar(2.0);
-                    unclipped.max_pair(clipped).mean().mul_scalar(0.5)
-                } else {
-                    (new_v - ret_t).powf_scalar(2.0).mean().mul_scalar(0.5)
-                };
-                let ent = entropy.mean();
-                let loss = pg_loss.clone() - ent.clone().mul_scalar(ent_coef)
-                    + v_loss.clone().mul_scalar(c.vf_coef);
+                let batch = self.minibatch(&data, chunk);
+                let l = self.losses(batch);
+                let loss = l.policy.clone() - l.entropy.clone().mul_scalar(ent_coef)
+                    + l.value.clone().mul_scalar(c.vf_coef);
 
                 // The step's statistics first: a non-finite loss (or one that overflows in a
                 // statistic) is never backpropagated.
-                let approx_kl = ((ratio.clone() - 1.0) - log_ratio).mean();
-                let clipped = (ratio - 1.0).abs().greater_elem(c.clip_coef).float().mean();
                 let scalars = [
                     to_vec(loss.clone())[0],
-                    to_vec(pg_loss)[0],
-                    to_vec(v_loss)[0],
-                    to_vec(ent)[0],
-                    to_vec(approx_kl)[0],
-                    to_vec(clipped)[0],
+                    to_vec(l.policy)[0],
+                    to_vec(l.value)[0],
+                    to_vec(l.entropy)[0],
+                    to_vec(l.approx_kl)[0],
+                    to_vec(l.clip_fraction)[0],
                 ];
                 if scalars.iter().any(|x| !x.is_finite()) {
                     skipped += 1;
                     continue;
                 }
-
                 drop(forward_time);
+
                 // Backward, global gradient-norm clip, Adam; never with non-finite gradients.
                 let backward_time = profile::span(Phase::Backward);
                 let mut grads = GradientsParams::from_grads(loss.backward(), &self.model);
@@ -413,13 +300,10 @@ impl Ppo {
                     .step(learning_rate, self.model.clone(), grads);
 
                 let [_, pg, v, e, kl, clip] = scalars;
-                sum_pg += pg;
-                sum_v += v;
-                sum_ent += e;
-                sum_kl += kl;
-                sum_clip += clip;
-                sum_norm += norm;
-                steps += 1.0;
+                for (sum, x) in sums.iter_mut().zip([pg, v, e, kl, clip, norm]) {
+                    *sum += x;
+                }
+                steps += 1;
             }
         }
         if skipped > 0 {
@@ -429,43 +313,208 @@ impl Ppo {
             );
         }
         self.version += 1;
-        // In f64: returns of validated batches are finite, but their squares summed need not
-        // fit f32.
-        let var = |v: &[f64]| {
-            let n = v.len().max(1) as f64;
-            let mean = v.iter().sum::<f64>() / n;
-            v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n
-        };
-        let returns: Vec<f64> = data.returns.iter().map(|&r| f64::from(r)).collect();
-        let resid: Vec<f64> = returns
-            .iter()
-            .zip(&data.values)
-            .map(|(r, &v)| r - f64::from(v))
-            .collect();
-        let (var_ret, var_resid) = (var(&returns), var(&resid));
-        let explained = if var_ret > 0.0 {
-            1.0 - var_resid / var_ret
-        } else {
-            0.0
-        };
-        let mean = |sum: f32| if steps > 0.0 { sum / steps } else { 0.0 };
+        let mean = |sum: f32| if steps > 0 { sum / steps as f32 } else { 0.0 };
+        let [pg, v, e, kl, clip, norm] = sums.map(mean);
         UpdateStats {
             version: self.version,
             samples: n,
-            policy_loss: mean(sum_pg),
-            value_loss: mean(sum_v),
-            entropy: mean(sum_ent),
-            approx_kl: mean(sum_kl),
-            clip_fraction: mean(sum_clip),
-            grad_norm: mean(sum_norm),
-            explained_variance: if explained.is_finite() {
-                explained as f32
-            } else {
-                0.0
-            },
+            policy_loss: pg,
+            value_loss: v,
+            entropy: e,
+            approx_kl: kl,
+            clip_fraction: clip,
+            grad_norm: norm,
+            explained_variance: explained_variance(&data.returns, &data.values),
             seconds: start.elapsed().as_secs_f32(),
             skipped,
         }
+    }
+
+    /// The rollout's samples `chunk` as tensors; each distinct context encoded once, and
+    /// advantages normalised over the minibatch with `norm_adv`.
+    fn minibatch(&self, data: &Rollout, chunk: &[usize]) -> Minibatch {
+        let (obs_len, width) = (self.net.obs.len(), self.net.action.width());
+        let m = chunk.len();
+        let mut local: FxHashMap<usize, usize> = FxHashMap::default();
+        let mut used: Vec<usize> = Vec::new();
+        let ctx_of: Vec<i64> = chunk
+            .iter()
+            .map(|&i| {
+                let g = data.context_of[i];
+                *local.entry(g).or_insert_with(|| {
+                    used.push(g);
+                    used.len() - 1
+                }) as i64
+            })
+            .collect();
+        let contexts: Vec<TaskContext<'_>> = used
+            .iter()
+            .map(|&g| TaskContext {
+                sequence: &data.contexts[g].sequence,
+                props: &data.contexts[g].props,
+            })
+            .collect();
+        let encoded = EncodedTensors::new(&self.net, &encode(&self.net, &contexts), &self.device);
+        let mut obs = Vec::with_capacity(m * obs_len);
+        let mut acts = Vec::with_capacity(m * width);
+        for &i in chunk {
+            obs.extend_from_slice(&data.obs[i * obs_len..(i + 1) * obs_len]);
+            acts.extend_from_slice(&data.actions[i * width..(i + 1) * width]);
+        }
+        let pick = |v: &Vec<f32>| chunk.iter().map(|&i| v[i]).collect::<Vec<f32>>();
+        let mask = |v: &Vec<bool>| chunk.iter().map(|&i| f32::from(v[i])).collect::<Vec<f32>>();
+        let mut adv = pick(&data.advantages);
+        if self.config.norm_adv && m > 1 {
+            let mean = adv.iter().sum::<f32>() / m as f32;
+            let var = adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>() / (m - 1) as f32;
+            let std = var.sqrt() + 1e-8;
+            adv.iter_mut().for_each(|a| *a = (*a - mean) / std);
+        }
+        // The discrete action taken, ε as index n.
+        let discrete_action = match self.net.action {
+            ActionSpace::Discrete { n } => Some(
+                chunk
+                    .iter()
+                    .map(|&i| {
+                        if data.took_eps[i] {
+                            n as i64
+                        } else {
+                            data.actions[i * width] as i64
+                        }
+                    })
+                    .collect::<Vec<i64>>(),
+            ),
+            ActionSpace::Continuous { .. } => None,
+        };
+        let dev = &self.device;
+        Minibatch {
+            obs: floats(obs, [m, obs_len], dev),
+            encoded,
+            context_of: ints(ctx_of, dev),
+            actions: floats(acts, [m, width], dev),
+            discrete_action: discrete_action
+                .map(|idx| Tensor::<2, Int>::from_data(TensorData::new(idx, [m, 1]), dev)),
+            took_eps: floats(mask(&data.took_eps), [m, 1], dev),
+            allowed: floats(mask(&data.allowed), [m, 1], dev),
+            old_log_prob: floats(pick(&data.log_probs), [m], dev),
+            advantages: floats(adv, [m], dev),
+            returns: floats(pick(&data.returns), [m], dev),
+            old_values: floats(pick(&data.values), [m], dev),
+        }
+    }
+
+    /// The minibatch's losses (clipped surrogate, clipped value loss, entropy) and the
+    /// statistics logged with them.
+    fn losses(&self, b: Minibatch) -> Losses {
+        let c = &self.config;
+        // New log-probabilities, entropies and values.
+        let out = self.model.forward(b.obs, &b.encoded, b.context_of);
+        let (new_lp, entropy) = match b.discrete_action {
+            Some(idx) => {
+                let masked = mask_logits(out.head, b.allowed);
+                (
+                    discrete_log_prob(masked.clone(), idx),
+                    discrete_entropy(masked),
+                )
+            }
+            None => {
+                let (std, eps) = match (out.std, out.eps_logit) {
+                    (Some(s), Some(e)) => (s, e),
+                    _ => unreachable!("continuous heads"),
+                };
+                (
+                    continuous_log_prob(
+                        out.head,
+                        std.clone(),
+                        eps.clone(),
+                        b.actions,
+                        b.took_eps,
+                        b.allowed.clone(),
+                    ),
+                    continuous_entropy(std, eps, b.allowed),
+                )
+            }
+        };
+        let log_ratio = new_lp - b.old_log_prob;
+        let ratio = log_ratio.clone().exp();
+
+        // Clipped surrogate objective.
+        let pg1 = b.advantages.clone().neg() * ratio.clone();
+        let pg2 = b.advantages.neg() * ratio.clone().clamp(1.0 - c.clip_coef, 1.0 + c.clip_coef);
+        let policy = pg1.max_pair(pg2).mean();
+
+        // Value loss, clipped around the old values.
+        let (new_v, ret, old_v) = (out.value, b.returns, b.old_values);
+        let value = if c.clip_vloss {
+            let unclipped = (new_v.clone() - ret.clone()).powf_scalar(2.0);
+            let clipped_v = old_v.clone() + (new_v - old_v).clamp(-c.clip_coef, c.clip_coef);
+            let clipped = (clipped_v - ret).powf_scalar(2.0);
+            unclipped.max_pair(clipped).mean().mul_scalar(0.5)
+        } else {
+            (new_v - ret).powf_scalar(2.0).mean().mul_scalar(0.5)
+        };
+        let approx_kl = ((ratio.clone() - 1.0) - log_ratio).mean();
+        let clip_fraction = (ratio - 1.0).abs().greater_elem(c.clip_coef).float().mean();
+        Losses {
+            policy,
+            value,
+            entropy: entropy.mean(),
+            approx_kl,
+            clip_fraction,
+        }
+    }
+}
+
+/// One minibatch of the rollout, as the networks take it.
+struct Minibatch {
+    obs: Tensor<2>,
+    encoded: EncodedTensors,
+    context_of: Tensor<1, Int>,
+    /// Continuous actions (`m × width`).
+    actions: Tensor<2>,
+    /// Discrete actions taken, ε as index `n` (`m × 1`); `None` for continuous actions.
+    discrete_action: Option<Tensor<2, Int>>,
+    took_eps: Tensor<2>,
+    allowed: Tensor<2>,
+    old_log_prob: Tensor<1>,
+    advantages: Tensor<1>,
+    returns: Tensor<1>,
+    old_values: Tensor<1>,
+}
+
+/// A minibatch's loss terms (each a one-element tensor) and statistics.
+struct Losses {
+    policy: Tensor<1>,
+    value: Tensor<1>,
+    entropy: Tensor<1>,
+    approx_kl: Tensor<1>,
+    clip_fraction: Tensor<1>,
+}
+
+/// `1 − Var(returns − values) / Var(returns)`, in f64: returns of validated batches are
+/// finite, but their squares summed need not fit f32. 0 when undefined.
+fn explained_variance(returns: &[f32], values: &[f32]) -> f32 {
+    let var = |v: &[f64]| {
+        let n = v.len().max(1) as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n
+    };
+    let returns: Vec<f64> = returns.iter().map(|&r| f64::from(r)).collect();
+    let resid: Vec<f64> = returns
+        .iter()
+        .zip(values)
+        .map(|(r, &v)| r - f64::from(v))
+        .collect();
+    let (var_ret, var_resid) = (var(&returns), var(&resid));
+    let explained = if var_ret > 0.0 {
+        1.0 - var_resid / var_ret
+    } else {
+        0.0
+    };
+    if explained.is_finite() {
+        explained as f32
+    } else {
+        0.0
     }
 }
 
