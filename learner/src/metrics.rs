@@ -333,6 +333,52 @@ impl MetricsLog {
     }
 }
 
+/// A chart of success in [0, 1] against environment steps up to `max_step`, with its caption,
+/// axis descriptions and mesh when fonts are available (`text`).
+pub(crate) fn success_axes<'a, 'b>(
+    area: &'a plotters::drawing::DrawingArea<
+        plotters::prelude::BitMapBackend<'b>,
+        plotters::coord::Shift,
+    >,
+    caption: &str,
+    max_step: f64,
+    y_desc: Option<&str>,
+    text: bool,
+) -> Result<
+    plotters::prelude::ChartContext<
+        'a,
+        plotters::prelude::BitMapBackend<'b>,
+        plotters::prelude::Cartesian2d<
+            plotters::coord::types::RangedCoordf64,
+            plotters::coord::types::RangedCoordf64,
+        >,
+    >,
+    String,
+> {
+    use plotters::prelude::*;
+    let mut builder = ChartBuilder::on(area);
+    builder.margin(10);
+    if text {
+        builder
+            .caption(caption, ("sans-serif", 20))
+            .x_label_area_size(35)
+            .y_label_area_size(50);
+    }
+    let mut chart = builder
+        .build_cartesian_2d(0f64..max_step, 0f64..1.0)
+        .map_err(|e| e.to_string())?;
+    if text {
+        chart
+            .configure_mesh()
+            .x_desc("environment steps")
+            .y_desc(y_desc.unwrap_or(""))
+            .x_label_formatter(&|x| format!("{:.1}M", x / 1e6))
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(chart)
+}
+
 /// Learning curves (training success rate, evaluation success, return and stage against
 /// environment steps) as a PNG.
 pub fn plot(rows: &[Row], title: &str, path: &Path) -> Result<(), String> {
@@ -346,27 +392,13 @@ pub fn plot(rows: &[Row], title: &str, path: &Path) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let (top, bottom) = root.split_vertically(380);
     let max_step = rows.last().map_or(1, |r| r.step).max(1) as f64;
-    let mut builder = ChartBuilder::on(&top);
-    builder.margin(10);
-    if text {
-        builder
-            .caption(
-                format!("{title}: success rate (blue: training, red: templates)"),
-                ("sans-serif", 20),
-            )
-            .x_label_area_size(30)
-            .y_label_area_size(45);
-    }
-    let mut chart = builder
-        .build_cartesian_2d(0f64..max_step, 0f64..1.0)
-        .map_err(|e| e.to_string())?;
-    if text {
-        chart
-            .configure_mesh()
-            .x_desc("environment steps")
-            .draw()
-            .map_err(|e| e.to_string())?;
-    }
+    let mut chart = success_axes(
+        &top,
+        &format!("{title}: success rate (blue: training, red: templates)"),
+        max_step,
+        None,
+        text,
+    )?;
     chart
         .draw_series(LineSeries::new(
             rows.iter().map(|r| (r.step as f64, r.success_rate)),

@@ -475,30 +475,12 @@ pub fn plot_curves(curves: &[Curve], band: Band, title: &str, path: &Path) -> Re
         .max()
         .unwrap_or(1)
         .max(1) as f64;
-    let mut builder = ChartBuilder::on(&root);
-    builder.margin(12);
-    if text {
-        builder
-            .caption(title, ("sans-serif", 20))
-            .x_label_area_size(35)
-            .y_label_area_size(50);
-    }
-    let mut chart = builder
-        .build_cartesian_2d(0f64..max_step, 0f64..1.0)
-        .map_err(|e| e.to_string())?;
-    if text {
-        chart
-            .configure_mesh()
-            .x_desc("environment steps")
-            .y_desc(match band {
-                Band::Ci95 => "success (mean, 95% CI across seeds)",
-                Band::Std => "success (mean ± std across seeds)",
-                Band::None => "success (mean across seeds)",
-            })
-            .x_label_formatter(&|x| format!("{:.1}M", x / 1e6))
-            .draw()
-            .map_err(|e| e.to_string())?;
-    }
+    let y_desc = match band {
+        Band::Ci95 => "success (mean, 95% CI across seeds)",
+        Band::Std => "success (mean ± std across seeds)",
+        Band::None => "success (mean across seeds)",
+    };
+    let mut chart = crate::metrics::success_axes(&root, title, max_step, Some(y_desc), text)?;
     for (i, c) in curves.iter().enumerate() {
         let (r, g, b) = COLORS[i % COLORS.len()];
         let color = RGBColor(r, g, b);
