@@ -291,6 +291,19 @@ mod tests {
                 "{env}-cpu-small.toml"
             );
         }
+        // XYZ's stable config is its CPU profile with the three changes its header names.
+        let read = |name: &str| {
+            let path = format!("{}/configs/{name}", env!("CARGO_MANIFEST_DIR"));
+            TrainConfig::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap()
+        };
+        let mut stable = read("xyz-cpu-stable.toml");
+        assert_eq!(stable.std_head, StdHead::LogStd);
+        assert!(stable.ppo.anneal_lr && stable.ppo.anneal_ent);
+        assert_eq!(stable.ppo.total_steps, 10_000_000);
+        stable.std_head = StdHead::Bounded;
+        (stable.ppo.anneal_lr, stable.ppo.anneal_ent) = (false, false);
+        stable.ppo.total_steps = read("xyz-cpu-small.toml").ppo.total_steps;
+        assert_eq!(stable, read("xyz-cpu-small.toml"));
         assert!(TrainConfig::from_toml("[ppo]\nnum_envs = 0").is_err());
         let mut c = TrainConfig::paper("xyz");
         c.ppo.num_envs = 0;
