@@ -215,7 +215,7 @@ enum Command {
         #[arg(long = "run", value_name = "DIR")]
         runs: Vec<PathBuf>,
         /// A labelled group, one column of the tables (repeatable):
-        /// `LABEL=DIR[,DIR…][@unseen][@best]`, e.g. 'PlatoLTL (Unseen)=results/a,results/b@unseen'.
+        /// `LABEL=DIR[,DIR…][@unseen][@best][@deterministic]`, e.g. 'PlatoLTL (Unseen)=results/a,results/b@unseen'.
         #[arg(long = "group", value_name = "SPEC")]
         groups: Vec<String>,
         #[arg(long, value_enum, default_value_t = Specs::ReachAvoid)]
@@ -226,6 +226,9 @@ enum Command {
         /// The `--run` group's evaluations of these weights (`latest`, `best`).
         #[arg(long, default_value = "latest")]
         weights: String,
+        /// The `--run` group's evaluations with mean actions (`learner eval --deterministic`).
+        #[arg(long)]
+        deterministic: bool,
         /// Write report.md, report.json and curves.png here.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -340,7 +343,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 }
             }
             let json = serde_json::to_string_pretty(&results).map_err(|e| e.to_string())?;
-            let file = run.join(report::eval_file_name(name, unseen, &weights_arg));
+            let which = report::Which {
+                unseen,
+                weights: weights_arg,
+                deterministic,
+            };
+            let file = run.join(report::eval_file_name(name, &which));
             std::fs::write(&file, json).map_err(|e| format!("writing {}: {e}", file.display()))?;
             let mut md = String::new();
             for k in [SpecKind::ReachAvoid, SpecKind::Finite, SpecKind::Infinite] {
@@ -359,6 +367,7 @@ fn run(cli: Cli) -> Result<(), String> {
             specs,
             unseen,
             weights,
+            deterministic,
             out,
             band,
         } => {
@@ -371,8 +380,11 @@ fn run(cli: Cli) -> Result<(), String> {
                 all.push(Group {
                     label,
                     runs,
-                    unseen,
-                    weights,
+                    which: report::Which {
+                        unseen,
+                        weights,
+                        deterministic,
+                    },
                 });
             }
             for g in &groups {

@@ -16,12 +16,33 @@ use serde::Serialize;
 
 use crate::metrics::Row;
 
+/// Which evaluation of a run: on unseen propositions or not, of which weights, sampling
+/// actions or taking the mean action.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Which {
+    pub unseen: bool,
+    /// `latest`, `best` or a weights file, as for `learner eval --weights`.
+    pub weights: String,
+    pub deterministic: bool,
+}
+
+impl Default for Which {
+    fn default() -> Self {
+        Which {
+            unseen: false,
+            weights: "latest".into(),
+            deterministic: false,
+        }
+    }
+}
+
 /// The file `learner eval` writes its results to, inside the run directory: `eval-KIND.json`
-/// for the final (latest) weights on the training propositions, with `-unseen` for unseen
-/// propositions and `-best` (or `-STEM` for a weights file) for other weights. `kind` is
-/// `reach_avoid`, `finite`, `infinite` or `custom`.
-pub fn eval_file_name(kind: &str, unseen: bool, weights: &str) -> String {
-    let weights = match weights {
+/// for the final (latest) weights on the training propositions, sampling actions; with
+/// `-unseen` for unseen propositions, `-best` (or `-STEM` for a weights file) for other weights
+/// and `-deterministic` for mean actions. `kind` is `reach_avoid`, `finite`, `infinite` or
+/// `custom`.
+pub fn eval_file_name(kind: &str, which: &Which) -> String {
+    let weights = match which.weights.as_str() {
         "latest" => String::new(),
         "best" => "-best".to_string(),
         file => format!(
@@ -32,8 +53,13 @@ pub fn eval_file_name(kind: &str, unseen: bool, weights: &str) -> String {
         ),
     };
     format!(
-        "eval-{kind}{}{weights}.json",
-        if unseen { "-unseen" } else { "" }
+        "eval-{kind}{}{weights}{}.json",
+        if which.unseen { "-unseen" } else { "" },
+        if which.deterministic {
+            "-deterministic"
+        } else {
+            ""
+        }
     )
 }
 
@@ -51,31 +77,31 @@ pub fn kind_name(k: SpecKind) -> &'static str {
 pub struct Group {
     pub label: String,
     pub runs: Vec<PathBuf>,
-    pub unseen: bool,
-    /// `latest`, `best` or a weights file name, as for `learner eval --weights`.
-    pub weights: String,
+    pub which: Which,
 }
 
 impl Group {
-    /// Parses `LABEL=DIR[,DIR…][@unseen][@best]` (the `--group` argument).
+    /// Parses `LABEL=DIR[,DIR…][@unseen][@best][@deterministic]` (the `--group` argument).
     pub fn parse(arg: &str) -> Result<Group, String> {
-        let (label, rest) = arg
-            .split_once('=')
-            .ok_or_else(|| format!("group '{arg}': expected LABEL=DIR[,DIR…][@unseen][@best]"))?;
+        let (label, rest) = arg.split_once('=').ok_or_else(|| {
+            format!("group '{arg}': expected LABEL=DIR[,DIR…][@unseen][@best][@deterministic]")
+        })?;
         let label = label.trim();
         if label.is_empty() {
             return Err(format!("group '{arg}': the label before '=' is empty"));
         }
         let mut parts = rest.split('@');
         let dirs = parts.next().unwrap_or_default();
-        let (mut unseen, mut weights) = (false, "latest".to_string());
+        let mut which = Which::default();
         for m in parts {
             match m {
-                "unseen" => unseen = true,
-                "best" => weights = "best".into(),
+                "unseen" => which.unseen = true,
+                "best" => which.weights = "best".into(),
+                "deterministic" => which.deterministic = true,
                 other => {
                     return Err(format!(
-                        "group '{label}': unknown modifier '@{other}' (use @unseen, @best)"
+                        "group '{label}': unknown modifier '@{other}' (use @unseen, @best, \
+                         @deterministic)"
                     ));
                 }
             }
@@ -92,8 +118,7 @@ impl Group {
         Ok(Group {
             label: label.to_string(),
             runs,
-            unseen,
-            weights,
+            which,
         })
     }
 }
@@ -216,7 +241,7 @@ fn read_results(path: &Path) -> Result<Vec<SpecResult>, String> {
 
 /// A group's table rows from its runs' evaluation files of `kind`.
 pub fn group_report(group: &Group, kind: &str) -> Result<GroupReport, String> {
-    let file = eval_file_name(kind, group.unseen, &group.weights);
+    let file = eval_file_name(kind, &group.which);
     let per_run: Vec<Vec<SpecResult>> = group
         .runs
         .iter()
@@ -607,18 +632,27 @@ mod tests {
             g.runs,
             vec![PathBuf::from("results/a"), PathBuf::from("results/b")]
         );
-        assert!(g.unseen);
-        assert_eq!(g.weights, "best");
+        assert!(g.which.unseen && !g.which.deterministic);
+        assert_eq!(g.which.weights, "best");
         assert_eq!(
-            eval_file_name("finite", g.unseen, &g.weights),
+            eval_file_name("finite", &g.which),
             "eval-finite-unseen-best.json"
         );
         assert_eq!(
-            eval_file_name("reach_avoid", false, "latest"),
+            eval_file_name("reach_avoid", &Which::default()),
             "eval-reach_avoid.json"
         );
+        let mean = Group::parse("A=x@deterministic").unwrap();
         assert_eq!(
-            eval_file_name("infinite", false, "runs/x/ckpt-40.safetensors"),
+            eval_file_name("reach_avoid", &mean.which),
+            "eval-reach_avoid-deterministic.json"
+        );
+        let file = Which {
+            weights: "runs/x/ckpt-40.safetensors".into(),
+            ..Which::default()
+        };
+        assert_eq!(
+            eval_file_name("infinite", &file),
             "eval-infinite-ckpt-40.json"
         );
         for bad in ["results/a", "=results/a", "A=", "A=x@seen"] {

@@ -42,7 +42,7 @@ fn fake_run(dir: &Path, seed: u64, updates: u64) -> Vec<SpecResult> {
         .map(|n| result(n, SpecKind::Finite, &mut rng))
         .collect();
     std::fs::write(
-        dir.join(report::eval_file_name("finite", false, "latest")),
+        dir.join(report::eval_file_name("finite", &report::Which::default())),
         serde_json::to_string(&results).unwrap(),
     )
     .unwrap();
@@ -78,8 +78,7 @@ fn cells_and_curves_are_the_runs_figures() {
     let group = Group {
         label: "PlatoLTL".into(),
         runs: dirs.clone(),
-        unseen: false,
-        weights: "latest".into(),
+        which: report::Which::default(),
     };
     let rep = report::build(std::slice::from_ref(&group), "finite").unwrap();
     let g = &rep.groups[0];
@@ -159,13 +158,15 @@ fn runs_that_do_not_fit_together_are_refused_with_the_reason() {
     let group = |runs: Vec<PathBuf>| Group {
         label: "G".into(),
         runs,
-        unseen: false,
-        weights: "latest".into(),
+        which: report::Which::default(),
     };
     // No evaluation file for these weights.
     let err = report::build(
         &[Group {
-            weights: "best".into(),
+            which: report::Which {
+                weights: "best".into(),
+                ..report::Which::default()
+            },
             ..group(vec![a.clone()])
         }],
         "finite",
