@@ -297,13 +297,16 @@ mod tests {
             TrainConfig::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap()
         };
         let mut stable = read("xyz-cpu-stable.toml");
+        let small = read("xyz-cpu-small.toml");
         assert_eq!(stable.std_head, StdHead::LogStd);
-        assert!(stable.ppo.anneal_lr && stable.ppo.anneal_ent);
+        assert!(stable.ppo.anneal_lr && !stable.ppo.anneal_ent);
+        assert_eq!(stable.ppo.ent_coef, 0.0);
         assert_eq!(stable.ppo.total_steps, 10_000_000);
         stable.std_head = StdHead::Bounded;
-        (stable.ppo.anneal_lr, stable.ppo.anneal_ent) = (false, false);
-        stable.ppo.total_steps = read("xyz-cpu-small.toml").ppo.total_steps;
-        assert_eq!(stable, read("xyz-cpu-small.toml"));
+        stable.ppo.anneal_lr = false;
+        stable.ppo.ent_coef = small.ppo.ent_coef;
+        stable.ppo.total_steps = small.ppo.total_steps;
+        assert_eq!(stable, small);
         assert!(TrainConfig::from_toml("[ppo]\nnum_envs = 0").is_err());
         let mut c = TrainConfig::paper("xyz");
         c.ppo.num_envs = 0;
