@@ -21,7 +21,7 @@ use rustc_hash::FxHashMap;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{AnyEnv, Env, EnvConfig, EnvRng, Probe, RawState};
-use crate::rollout::EpisodeTrace;
+use crate::random_episodes::EpisodeTrace;
 use crate::tasks::templates::templates_for;
 use crate::tasks::{Instance, LtlTask, SpecKind, Status, Task, Template};
 use crate::vec_env::step_slot;

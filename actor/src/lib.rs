@@ -13,7 +13,8 @@
 //! - [`vec_env`]: N environments stepped together into contiguous buffers;
 //! - [`collector`]: policy rollouts into trajectory batches for the learner;
 //! - [`evaluate`]: policies on LTL specifications, re-planning on LDBA state changes;
-//! - [`rollout`]: random-policy episodes as JSON lines, and the `--task` syntax;
+//! - [`random_episodes`]: random-policy episodes as JSON lines (the `rollout` command) and
+//!   the `--task` syntax;
 //! - [`service`]: the actor over zenoh: weights in, trajectories out;
 //! - [`render`]: trajectory pictures (PNG);
 //! - [`bench`]: environment throughput.
@@ -24,8 +25,8 @@ pub mod curriculum;
 pub mod env;
 pub mod evaluate;
 pub mod propsets;
+pub mod random_episodes;
 pub mod render;
-pub mod rollout;
 pub mod service;
 pub mod tasks;
 pub mod vec_env;

@@ -17,7 +17,7 @@ use std::process::ExitCode;
 use actor::curriculum::CurriculumConfig;
 use actor::env::{AnyEnv, Env, EnvConfig, EnvKind, EnvRng};
 use actor::propsets::{PropSetConfig, PropSetKind};
-use actor::rollout::{Rollout, TaskArg, parse_task_arg};
+use actor::random_episodes::{Rollout, TaskArg, parse_task_arg};
 use actor::{bench, render};
 use clap::{Args, Parser, Subcommand};
 use rand::SeedableRng;

@@ -25,7 +25,7 @@ use proto::{BoolFormula, Proposition};
 
 use crate::env::fallout::{CELLS, SIDE, cell_xy, loc_cell, rad_tol};
 use crate::env::{AnyEnv, Env, EnvKind, RawState};
-use crate::rollout::EpisodeTrace;
+use crate::random_episodes::EpisodeTrace;
 use crate::tasks::{Status, Tracker};
 
 /// A drawing failure.

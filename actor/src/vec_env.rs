@@ -74,7 +74,7 @@ pub struct ShapeError {
 /// observation and the truth vector alone and asks the task for its ε-transition; any other
 /// action steps the simulator, relabels, and progresses the task. A simulator violation
 /// (leaving the plane) ends a running task with −1. Shared by [`VecEnv`] and
-/// [`crate::rollout`], so both follow the same semantics.
+/// [`crate::random_episodes`], so both follow the same semantics.
 #[inline]
 pub fn step_slot(
     env: &mut AnyEnv,

@@ -5,7 +5,7 @@ use std::cell::Cell;
 
 use actor::Curriculum;
 use actor::env::{ActionSpace, EnvConfig, EnvKind, EnvRng};
-use actor::rollout::{FixedTask, TaskArg};
+use actor::random_episodes::{FixedTask, TaskArg};
 use actor::vec_env::{TaskSource, VecEnv};
 use rand::{Rng, SeedableRng};
 
@@ -88,7 +88,7 @@ fn stepping_does_not_allocate() {
             EnvKind::Xyxy => "psi13",
             EnvKind::Fallout => "phi22",
         };
-        let arg = actor::rollout::parse_task_arg(formula).unwrap();
+        let arg = actor::random_episodes::parse_task_arg(formula).unwrap();
         assert!(matches!(arg, TaskArg::Formula(_)));
         check(kind, &mut FixedTask::new(arg));
     }

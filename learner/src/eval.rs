@@ -10,7 +10,7 @@ use actor::{AnyEnv, EnvConfig, EnvKind, EnvRng, PropSetKind};
 use policy::NetConfig;
 use policy::inference::InferencePolicy;
 
-use crate::train::env_config;
+use crate::embedded::env_config;
 
 /// Loads a policy copy from weights bytes.
 pub fn load_policy(net: &NetConfig, weights: &[u8]) -> Result<InferencePolicy, String> {

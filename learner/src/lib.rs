@@ -3,8 +3,8 @@
 //! - [`config`]: PPO hyperparameters (Table 4) and run settings, as TOML;
 //! - [`setup`]: network configuration per environment and method;
 //! - [`ppo`]: the update, CleanRL-style;
-//! - [`service`]: the learner over zenoh: trajectories in, versioned weights out;
-//! - [`train`]: the embedded default: service, learner and actors in one process;
+//! - [`training`]: the training loop, the learner over zenoh: trajectories in, versioned weights out;
+//! - [`embedded`]: the embedded default: automaton service, learner and actors in one process;
 //! - [`signals`]: SIGTERM/SIGINT → checkpoint and stop;
 //! - [`eval`]: the paper's evaluation tables;
 //! - [`probe`]: goal-conditioning probes on FalloutWorld;
@@ -12,19 +12,28 @@
 //! - [`report`]: several seeds and methods as the paper's tables and shaded curves;
 //! - [`checkpoint`]: exact resumption;
 //! - [`stats`]: `learner-stats.json`, refusals per sender.
+//!
+//! # One training step, file by file
+//! 1. `actor/src/collector.rs`: `Collector::collect` steps the environments under the current
+//!    weights into a `proto::TrajectoryBatch`;
+//! 2. `actor/src/service.rs`: the actor publishes it on `P/trajectories/ID` (`proto::wire`);
+//! 3. `learner/src/training.rs`: `gather_batches` checks and collects one batch per actor;
+//! 4. `learner/src/ppo.rs`: `Ppo::update`, GAE then minibatch epochs of the PPO loss;
+//! 5. `policy/src/model.rs`: the actor-critic the loss runs through;
+//! 6. `learner/src/training.rs` publishes the new weights, which `actor/src/service.rs` loads.
 
 pub mod checkpoint;
 pub mod config;
+pub mod embedded;
 pub mod eval;
 pub mod metrics;
 pub mod ppo;
 pub mod probe;
 pub mod report;
-pub mod service;
 pub mod setup;
 pub mod signals;
 pub mod stats;
-pub mod train;
+pub mod training;
 
 pub use config::{PpoConfig, TrainConfig};
 pub use ppo::{Ppo, UpdateStats};

@@ -14,11 +14,11 @@ use actor::{EnvKind, PropSetKind};
 use clap::{Parser, Subcommand, ValueEnum};
 use learner::TrainConfig;
 use learner::checkpoint;
+use learner::embedded::{TrainOptions, train};
 use learner::eval::{
     EvalRequest, custom_template, evaluate_kind, evaluate_templates, load_policy, table,
 };
 use learner::report::{self, Group, kind_name};
-use learner::train::{TrainOptions, train};
 use policy::{Method, NetConfig};
 
 #[derive(Parser)]
@@ -129,7 +129,7 @@ impl RunArgs {
     }
 }
 
-fn report(opts: &TrainOptions, summary: &learner::train::TrainSummary) {
+fn report(opts: &TrainOptions, summary: &learner::embedded::TrainSummary) {
     let last = summary.history.last();
     println!(
         "trained {} on {}: {} updates, {} steps in {:.0} s ({:.0} steps/s); last success rate {:.3}{}; weights in {}",
@@ -270,7 +270,7 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let opts = run.options()?;
             let session = transport::open(&connect).map_err(|e| e.to_string())?;
-            let learner = learner::service::LearnerOptions {
+            let learner = learner::training::LearnerOptions {
                 run: opts,
                 max_lag,
                 batch_timeout: std::time::Duration::from_secs(batch_timeout),
@@ -278,7 +278,7 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             let stop = learner::signals::stop_flag();
             let summary =
-                learner::service::run_learner(&session, &connect.keys(), &learner, &stop)?;
+                learner::training::run_learner(&session, &connect.keys(), &learner, &stop)?;
             tracing::info!(
                 stale = summary.stale,
                 rejected = summary.rejected,

@@ -4,7 +4,7 @@
 
 use actor::{EnvKind, PropSetKind};
 use learner::TrainConfig;
-use learner::train::{TrainOptions, train};
+use learner::embedded::{TrainOptions, train};
 use policy::Method;
 
 fn tensors(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
@@ -51,7 +51,7 @@ fn resumed_run_matches_the_uninterrupted_one() {
     assert_eq!(short.updates, 2);
     let resumed = train(&opts(b.clone(), true, 4)).unwrap();
     assert_eq!(resumed.updates, 4);
-    let rows = |r: &learner::train::TrainSummary| -> Vec<(u64, usize, String)> {
+    let rows = |r: &learner::embedded::TrainSummary| -> Vec<(u64, usize, String)> {
         r.history
             .iter()
             .filter(|x| x.update > 2)

@@ -4,7 +4,7 @@
 
 use actor::{EnvKind, PropSetKind};
 use learner::TrainConfig;
-use learner::train::{TrainOptions, train};
+use learner::embedded::{TrainOptions, train};
 use policy::Method;
 
 /// burn's CPU device has one process-wide RNG: tests that build networks run one at a time so

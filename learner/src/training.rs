@@ -53,7 +53,7 @@ use proto::profile::{self, Phase};
 #[derive(Clone, Debug)]
 pub struct LearnerOptions {
     /// The run: environment, method, seed, directory, configuration, evaluation.
-    pub run: crate::train::TrainOptions,
+    pub run: crate::embedded::TrainOptions,
     /// Accept batches up to this many versions old (0: synchronous).
     pub max_lag: u64,
     /// Longest wait for an update's batches before going on with those that arrived.

@@ -1,5 +1,5 @@
 //! The embedded default: automaton service, learner and N actors in one process, over one
-//! zenoh session. It is the same code as the distributed run ([`crate::service`],
+//! zenoh session. It is the same code as the distributed run ([`crate::training`],
 //! `actor::service`, `automaton_service::service`); only the session is shared instead of
 //! connected.
 
@@ -14,8 +14,8 @@ use policy::Method;
 use transport::{ConnectArgs, Keys};
 
 use crate::config::TrainConfig;
-pub use crate::service::TrainSummary;
-use crate::service::{LearnerOptions, run_learner};
+pub use crate::training::TrainSummary;
+use crate::training::{LearnerOptions, run_learner};
 
 /// What to train and where.
 #[derive(Clone, Debug)]
