@@ -335,13 +335,15 @@ fn run(cli: Cli) -> Result<(), String> {
                     .collect::<Result<Vec<_>, _>>()?;
                 (evaluate_templates(&req, &templates, &mut policy), "custom")
             };
-            println!("{} on {env} ({:?} propositions):\n", net.method, props);
+            let mut md = String::new();
             for k in [SpecKind::ReachAvoid, SpecKind::Finite, SpecKind::Infinite] {
                 let of_kind: Vec<_> = results.iter().filter(|r| r.kind == k).cloned().collect();
                 if !of_kind.is_empty() {
-                    print!("{}", table(&of_kind, k));
+                    md.push_str(&table(&of_kind, k));
                 }
             }
+            println!("{} on {env} ({:?} propositions):\n", net.method, props);
+            print!("{md}");
             let json = serde_json::to_string_pretty(&results).map_err(|e| e.to_string())?;
             let which = report::Which {
                 unseen,
@@ -350,13 +352,6 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             let file = run.join(report::eval_file_name(name, &which));
             std::fs::write(&file, json).map_err(|e| format!("writing {}: {e}", file.display()))?;
-            let mut md = String::new();
-            for k in [SpecKind::ReachAvoid, SpecKind::Finite, SpecKind::Infinite] {
-                let of_kind: Vec<_> = results.iter().filter(|r| r.kind == k).cloned().collect();
-                if !of_kind.is_empty() {
-                    md.push_str(&table(&of_kind, k));
-                }
-            }
             let file = file.with_extension("md");
             std::fs::write(&file, md).map_err(|e| format!("writing {}: {e}", file.display()))?;
             Ok(())

@@ -160,7 +160,15 @@ pub fn run_learner(
         step += collected;
 
         let seconds = elapsed + start.elapsed().as_secs_f64();
-        let row = metrics_row(update, step, seconds, t0.elapsed(), &batches, &result);
+        let row = metrics_row(
+            update,
+            step,
+            collected,
+            seconds,
+            t0.elapsed(),
+            &batches,
+            &result,
+        );
         bar.set_position(step.min(total));
         bar.set_message(format!(
             "{:.0} steps/s  success {:.2}  stage {}{}",
@@ -625,16 +633,17 @@ fn gather_batches(
     Ok(Some(got.into_values().chain(extra).collect()))
 }
 
-/// The metrics row of update `update`: its episodes, evaluation and PPO statistics.
+/// The metrics row of update `update` (`collected` transitions): its episodes, evaluation and
+/// PPO statistics.
 fn metrics_row(
     update: u64,
     step: u64,
+    collected: u64,
     seconds: f64,
     took: Duration,
     batches: &[TrajectoryBatch],
     result: &crate::ppo::UpdateStats,
 ) -> Row {
-    let collected: u64 = batches.iter().map(|b| b.len() as u64).sum();
     let episodes: Vec<&proto::EpisodeStats> = batches.iter().flat_map(|b| &b.episodes).collect();
     let k = episodes.len().max(1) as f64;
     let evals: Vec<f64> = batches.iter().filter_map(|b| b.eval_success).collect();
