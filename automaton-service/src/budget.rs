@@ -424,7 +424,10 @@ mod tests {
         })
         .expect_err("the deadline stops the loop");
         assert_eq!(e.overrun, Overrun::Time);
-        assert!(e.elapsed >= Duration::from_millis(20));
+        // The meter's clock starts after `start`, so its own elapsed time can fall a hair short
+        // of 20 ms; the deadline itself must have passed when the loop stopped.
+        assert!(Instant::now() >= start + Duration::from_millis(20));
+        assert!(e.elapsed <= start.elapsed());
 
         let flag = Arc::new(AtomicBool::new(false));
         let meter = Meter::default().with_cancel(Arc::clone(&flag));
