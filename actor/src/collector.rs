@@ -196,7 +196,7 @@ impl Collector {
         }
         let ctx_refs: Vec<&Context> = self.contexts.iter().collect();
         batch.next_values = self.policy.values(self.vec.obs(), &ctx_refs);
-        batch.curriculum = serde_json::to_string(self.curriculum.state()).ok();
+        batch.curriculum = Some(self.curriculum.state());
         batch.stage = self.curriculum.stage() as u32;
         batch
     }

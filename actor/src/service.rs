@@ -65,15 +65,28 @@ pub fn episode_seed(seed: u64, epoch: u64, actor: u32) -> u64 {
         ^ (u64::from(actor) + 1).wrapping_mul(0x94d0_49bb_1331_11eb)
 }
 
-fn curriculum_from(config: &CurriculumConfig, state: Option<&str>, seed: u64) -> Curriculum {
-    let restored = state
-        .and_then(|s| serde_json::from_str::<CurriculumState>(s).ok())
-        .and_then(|st| Curriculum::from_state(config.clone(), st).ok());
-    match restored {
-        Some(c) => c,
-        None => Curriculum::new(config.clone(), seed)
-            .unwrap_or_else(|_| Curriculum::paper(config.env, seed)),
+fn curriculum_from(
+    config: &CurriculumConfig,
+    state: Option<&CurriculumState>,
+    seed: u64,
+    actor: u32,
+) -> Curriculum {
+    if let Some(st) = state {
+        match Curriculum::from_state(config.clone(), st.clone()) {
+            Ok(c) => return c,
+            Err(e) => tracing::warn!(
+                actor,
+                "the learner's curriculum state does not fit ({e}); starting the curriculum afresh"
+            ),
+        }
     }
+    Curriculum::new(config.clone(), seed).unwrap_or_else(|e| {
+        tracing::warn!(
+            actor,
+            "curriculum configuration refused ({e}); using the paper's"
+        );
+        Curriculum::paper(config.env, seed)
+    })
 }
 
 /// Reach-avoid sequences from the automaton service, asked on every LDBA state change and
@@ -359,7 +372,7 @@ impl Acting<'_> {
                 r.curricula
                     .iter()
                     .find(|(a, _)| *a == cfg.id)
-                    .map(|(_, s)| s.as_str())
+                    .map(|(_, s)| s)
             });
             let seed = episode_seed(cfg.seed, e, cfg.id);
             let curriculum = match (state, self.collector.take()) {
@@ -368,6 +381,7 @@ impl Acting<'_> {
                     &cfg.curriculum,
                     s,
                     cfg.seed.wrapping_add(1000 + u64::from(cfg.id)),
+                    cfg.id,
                 ),
             };
             let mut c = Collector::new(&cfg.env, curriculum, net, cfg.num_envs, seed, cfg.id);

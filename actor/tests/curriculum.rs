@@ -52,13 +52,13 @@ fn advances_when_window_full_and_kappa_met() {
     let ch = c.record(Some(0), 0.0, false).unwrap();
     assert_eq!((ch.from, ch.to, ch.metric), (0, 1, 0.75));
     assert_eq!(c.stage(), 1);
-    assert!(c.state().window.is_empty());
+    assert!(c.window().is_empty());
     // Stragglers sampled in stage 0 and episodes of no stage are ignored.
     for _ in 0..10 {
         assert_eq!(c.record(Some(0), 1.0, true), None);
         assert_eq!(c.record(None, 1.0, true), None);
     }
-    assert!(c.state().window.is_empty());
+    assert!(c.window().is_empty());
     // The window rolls: an early failure leaves it after 4 newer episodes.
     c.record(Some(1), 0.0, false);
     for _ in 0..3 {
@@ -72,7 +72,7 @@ fn advances_when_window_full_and_kappa_met() {
         assert_eq!(c.record(Some(2), 1.0, true), None);
     }
     assert_eq!(c.stage(), 2);
-    assert_eq!(c.state().changes.len(), 2);
+    assert_eq!(c.changes().len(), 2);
 }
 
 #[test]
@@ -83,7 +83,7 @@ fn below_kappa_stays() {
         assert_eq!(c.record(Some(0), 0.0, i % 5 != 0), None);
     }
     assert_eq!(c.stage(), 0);
-    assert_eq!(c.state().window.len(), 10);
+    assert_eq!(c.window().len(), 10);
 }
 
 #[test]
@@ -105,7 +105,7 @@ fn falls_back_one_stage() {
     let ch = c.record(Some(2), 0.0, false).unwrap();
     assert_eq!((ch.from, ch.to, ch.metric), (2, 1, 0.0));
     assert_eq!(c.stage(), 1);
-    assert!(c.state().window.is_empty());
+    assert!(c.window().is_empty());
     // 1 success in 4 (0.25 < 0.3) after enough episodes: falls back again.
     for k in 0..5 {
         assert_eq!(c.record(Some(1), 0.0, k == 4), None);
@@ -167,9 +167,13 @@ fn checkpoint_resumes_exactly() {
             c.sample(&mut env);
             c.record(Some(4), 1.0, k % 3 == 0);
         }
-        let json = serde_json::to_string(c.state()).unwrap();
+        let json = serde_json::to_string(&c.state()).unwrap();
         let state: CurriculumState = serde_json::from_str(&json).unwrap();
-        assert_eq!(&state, c.state());
+        assert_eq!(state, c.state());
+        // The rng's position survives as data: a state that does not fit is refused.
+        let mut beyond = state.clone();
+        beyond.stage = c.num_stages();
+        assert!(Curriculum::from_state(c.config().clone(), beyond).is_err());
         let mut d = Curriculum::from_state(c.config().clone(), state).unwrap();
         let mut env2 = env.clone();
         let mut rng2 = rng.clone();

@@ -9,9 +9,12 @@
 
 use std::path::{Path, PathBuf};
 
-use actor::CurriculumState;
+use std::collections::BTreeMap;
+
+use proto::CurriculumState;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
+use serde::de::{MapAccess, SeqAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::config::TrainConfig;
 
@@ -29,10 +32,47 @@ pub struct TrainState {
     pub version: u64,
     pub elapsed_seconds: f64,
     pub ppo_rng: ChaCha8Rng,
-    pub curricula: Vec<CurriculumState>,
+    /// Each actor's curriculum state, by actor id (actors that never reported have none).
+    #[serde(deserialize_with = "curricula_by_actor")]
+    pub curricula: BTreeMap<u32, CurriculumState>,
     pub config: TrainConfig,
     /// Proposition set the run trains on (`train` or `continuous`).
     pub props: String,
+}
+
+/// Reads the curricula of a checkpoint: a map by actor id, or, as checkpoints before typed
+/// curriculum states wrote them, a list whose index is the actor id.
+fn curricula_by_actor<'de, D: Deserializer<'de>>(
+    d: D,
+) -> Result<BTreeMap<u32, CurriculumState>, D::Error> {
+    struct ByActor;
+    impl<'de> Visitor<'de> for ByActor {
+        type Value = BTreeMap<u32, CurriculumState>;
+
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("curriculum states by actor id, or a list of them")
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+            let mut out = BTreeMap::new();
+            while let Some((actor, state)) = map.next_entry::<u32, CurriculumState>()? {
+                out.insert(actor, state);
+            }
+            Ok(out)
+        }
+
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+            let mut out = BTreeMap::new();
+            for actor in 0u32.. {
+                match seq.next_element::<CurriculumState>()? {
+                    Some(state) => out.insert(actor, state),
+                    None => break,
+                };
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_any(ByActor)
 }
 
 pub struct Checkpoint {
@@ -141,5 +181,31 @@ pub fn select_weights(run: &Path, which: &str) -> Result<Vec<u8>, String> {
         "latest" => weights(run),
         "best" => read(run.join("best.safetensors")),
         path => read(PathBuf::from(path)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Deserialize)]
+    struct Curricula {
+        #[serde(deserialize_with = "curricula_by_actor")]
+        curricula: BTreeMap<u32, CurriculumState>,
+    }
+
+    #[test]
+    fn curricula_load_by_actor_and_in_the_older_list_form() {
+        let a = actor::Curriculum::paper(actor::EnvKind::Xyz, 1).state();
+        let mut b = actor::Curriculum::paper(actor::EnvKind::Xyz, 2).state();
+        b.stage = 2;
+        let by_actor = BTreeMap::from([(0, a.clone()), (3, b.clone())]);
+        let json = serde_json::json!({ "curricula": by_actor }).to_string();
+        let back: Curricula = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.curricula, by_actor);
+        let json = serde_json::json!({ "curricula": [a.clone(), b.clone()] }).to_string();
+        let back: Curricula = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.curricula, BTreeMap::from([(0, a), (1, b)]));
+        assert!(serde_json::from_str::<Curricula>(r#"{"curricula": 3}"#).is_err());
     }
 }

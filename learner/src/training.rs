@@ -29,8 +29,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use actor::{CurriculumConfig, CurriculumState, Env};
+use actor::{CurriculumConfig, Env};
 use indicatif::{ProgressBar, ProgressStyle};
+use proto::CurriculumState;
 use proto::wire::{self, Message, Reseed, Weights};
 use proto::{BatchLimits, TrajectoryBatch};
 use rand::RngCore;
@@ -260,14 +261,14 @@ struct Start {
     update: u64,
     step: u64,
     elapsed: f64,
-    /// Curriculum states by actor id, as JSON.
-    curricula: BTreeMap<u32, String>,
+    /// Curriculum states by actor id.
+    curricula: BTreeMap<u32, CurriculumState>,
     /// What the first weights tell actors: restart episodes (from the checkpoint's curricula).
     reseed: Reseed,
 }
 
 /// The tell-actors-to-restart message of a checkpoint at `update`.
-fn reseed_from(update: u64, curricula: &BTreeMap<u32, String>) -> Reseed {
+fn reseed_from(update: u64, curricula: &BTreeMap<u32, CurriculumState>) -> Reseed {
     Reseed {
         epoch: update,
         curricula: curricula.iter().map(|(a, s)| (*a, s.clone())).collect(),
@@ -300,12 +301,7 @@ fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, String> {
     ppo.load_weights(&ck.weights).map_err(|e| e.to_string())?;
     ppo.load_optimizer_state(&ck.optimizer)?;
     ppo.set_rng(ck.state.ppo_rng.clone());
-    let mut curricula = BTreeMap::new();
-    for (i, s) in ck.state.curricula.iter().enumerate() {
-        if let Ok(json) = serde_json::to_string(s) {
-            curricula.insert(i as u32, json);
-        }
-    }
+    let curricula = checked_curricula(ck.state.curricula, opts.run.env);
     let update = ck.state.update;
     tracing::info!(update, version = ppo.version, "resuming from checkpoint");
     Ok(Start {
@@ -315,6 +311,30 @@ fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, String> {
         reseed: reseed_from(update, &curricula),
         curricula,
     })
+}
+
+/// A checkpoint's curriculum states that fit `env`'s curriculum; each one that does not is
+/// logged and dropped alone, so its actor starts its curriculum afresh and the others resume.
+fn checked_curricula(
+    states: BTreeMap<u32, CurriculumState>,
+    env: actor::EnvKind,
+) -> BTreeMap<u32, CurriculumState> {
+    let config = CurriculumConfig::paper(env);
+    states
+        .into_iter()
+        .filter(
+            |(actor, st)| match st.check(config.stages.len(), config.window) {
+                Ok(()) => true,
+                Err(e) => {
+                    tracing::warn!(
+                        actor,
+                        "checkpoint curriculum state dropped ({e}); that actor starts afresh"
+                    );
+                    false
+                }
+            },
+        )
+        .collect()
 }
 
 /// The learner's zenoh side: weights out (published, and answered on `P/weights/latest`),
@@ -527,7 +547,7 @@ fn gather_batches(
     first: bool,
     stop: &AtomicBool,
     stats: &mut StatsFile,
-    curricula: &mut BTreeMap<u32, String>,
+    curricula: &mut BTreeMap<u32, CurriculumState>,
 ) -> Result<Option<Vec<TrajectoryBatch>>, String> {
     let opts = intake.opts;
     let shared = &intake.endpoints.shared;
@@ -699,17 +719,8 @@ fn save(
     update: u64,
     step: u64,
     elapsed: f64,
-    curricula: &BTreeMap<u32, String>,
+    curricula: &BTreeMap<u32, CurriculumState>,
 ) -> Result<(), String> {
-    // Curriculum states are indexed by actor id, 0, 1, ... up to the first missing one (whose
-    // actors keep their own): the vector grows with the states there are, never with an id.
-    let mut states: Vec<CurriculumState> = Vec::new();
-    for a in 0u32.. {
-        match curricula.get(&a).and_then(|s| serde_json::from_str(s).ok()) {
-            Some(s) => states.push(s),
-            None => break,
-        }
-    }
     let state = TrainState {
         env: opts.run.env.name().to_string(),
         method: opts.run.method.name().to_string(),
@@ -719,7 +730,7 @@ fn save(
         version: ppo.version,
         elapsed_seconds: elapsed,
         ppo_rng: ppo.rng().clone(),
-        curricula: states,
+        curricula: curricula.clone(),
         config: opts.run.config.clone(),
         props: format!("{:?}", opts.run.props).to_lowercase(),
     };
@@ -760,10 +771,8 @@ fn check_batch(
     batch
         .validate_for(&intake.limits)
         .map_err(|e| ("invalid", e))?;
-    if let Some(json) = &batch.curriculum {
-        serde_json::from_str::<CurriculumState>(json)
-            .map_err(|e| e.to_string())
-            .and_then(|st| st.check(&intake.curriculum))
+    if let Some(st) = &batch.curriculum {
+        st.check(intake.curriculum.stages.len(), intake.curriculum.window)
             .map_err(|e| ("invalid", format!("curriculum state: {e}")))?;
     }
     Ok(())
@@ -788,4 +797,20 @@ fn is_alive(session: &zenoh::Session, keys: &Keys, shared: &Shared, actor: u32) 
         alive.insert(actor);
     }
     found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_unfit_curriculum_state_drops_alone() {
+        let env = actor::EnvKind::Xyz;
+        let good = actor::Curriculum::paper(env, 1).state();
+        let mut bad = good.clone();
+        bad.stage = 99;
+        let states = BTreeMap::from([(0, bad), (1, good.clone()), (2, good.clone())]);
+        let kept = checked_curricula(states, env);
+        assert_eq!(kept, BTreeMap::from([(1, good.clone()), (2, good)]));
+    }
 }

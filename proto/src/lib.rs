@@ -5,11 +5,13 @@
 //! - [`ltl`]: LTL formulae in Spot's syntax, with a parser that never panics;
 //! - [`boolean`]: the Boolean formulae that make up reach-avoid sequences;
 //! - [`trajectory`]: trajectory batches and their validation, [`wire`]: the envelope;
+//! - [`curriculum`]: a curriculum's progress, reported by actors and kept in checkpoints;
 //! - [`rejections`]: refused messages counted per sender.
 
 pub mod automaton;
 pub mod boolean;
 pub mod constraint;
+pub mod curriculum;
 mod lexer;
 pub mod ltl;
 pub mod profile;
@@ -22,6 +24,7 @@ pub mod wire;
 
 pub use boolean::{BoolFormula, ReachAvoid, Sequence};
 pub use constraint::Constraint;
+pub use curriculum::CurriculumState;
 pub use ltl::{Ltl, ParseError, parse_ltl};
 pub use proposition::Proposition;
 pub use rejections::RejectCounts;

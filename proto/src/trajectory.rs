@@ -7,6 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::curriculum::CurriculumState;
 use crate::rejections::RejectCounts;
 use crate::{ActionSpace, PredicateSpec, Proposition, Sequence};
 
@@ -28,8 +29,6 @@ pub const MAX_CONTEXT_PROPS: usize = 64;
 pub const MAX_PARAMS: usize = 8;
 /// Longest predicate name, in bytes.
 pub const MAX_NAME: usize = 64;
-/// Largest curriculum state (JSON) a batch may carry.
-pub const MAX_CURRICULUM_BYTES: usize = 4 << 20;
 
 /// What the policy was conditioned on.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -89,8 +88,8 @@ pub struct TrajectoryBatch {
     pub next_values: Vec<f32>,
     /// Episodes that finished during the batch.
     pub episodes: Vec<EpisodeStats>,
-    /// The actor's curriculum state after the batch (JSON), for the learner's checkpoints.
-    pub curriculum: Option<String>,
+    /// The actor's curriculum state after the batch, for the learner's checkpoints.
+    pub curriculum: Option<CurriculumState>,
     /// The actor's curriculum stage (0-based) after the batch.
     pub stage: u32,
     /// Evaluation result, when the weights asked for one: mean success on the environment's
@@ -207,13 +206,14 @@ impl TrajectoryBatch {
                 return Err(format!("episodes[{i}] has length 0"));
             }
         }
-        if let Some(c) = &self.curriculum
-            && c.len() > MAX_CURRICULUM_BYTES
-        {
-            return Err(format!(
-                "curriculum state of {} bytes (at most {MAX_CURRICULUM_BYTES})",
-                c.len()
-            ));
+        if let Some(c) = &self.curriculum {
+            c.check_bounds().map_err(|e| format!("curriculum: {e}"))?;
+            if c.stage != self.stage as usize {
+                return Err(format!(
+                    "curriculum state at stage {} but the batch says stage {}",
+                    c.stage, self.stage
+                ));
+            }
         }
         if let Some(e) = self.eval_success
             && !(0.0..=1.0).contains(&e)

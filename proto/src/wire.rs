@@ -14,10 +14,11 @@
 use serde::{Deserialize, Serialize};
 
 use crate::automaton::{LdbaJson, SequencesJson};
-use crate::{Constraint, TrajectoryBatch};
+use crate::{Constraint, CurriculumState, TrajectoryBatch};
 
-/// Bumped whenever a message changes shape (2: batches report the weights their actor refused).
-pub const PROTOCOL_VERSION: u16 = 2;
+/// Bumped whenever a message changes shape (2: batches report the weights their actor refused;
+/// 3: curriculum states are typed, not JSON strings).
+pub const PROTOCOL_VERSION: u16 = 3;
 
 /// First bytes of every binary message.
 pub const MAGIC: [u8; 4] = *b"PLTL";
@@ -26,7 +27,7 @@ pub const MAGIC: [u8; 4] = *b"PLTL";
 pub const MAX_MESSAGE_BYTES: usize = 1 << 30;
 
 /// Versioned policy weights: safetensors bytes, plus instructions for the actors.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Weights {
     pub version: u64,
     /// Random per learner process: a restarted learner is recognisable even when it resumes
@@ -40,12 +41,12 @@ pub struct Weights {
 }
 
 /// Restart episodes from a known state, so resumed runs continue exactly.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Reseed {
     /// The update after which the restart happens; seeds derive from it.
     pub epoch: u64,
-    /// Per actor: its curriculum state (JSON) to restore, if known.
-    pub curricula: Vec<(u32, String)>,
+    /// Per actor: its curriculum state to restore, if known.
+    pub curricula: Vec<(u32, CurriculumState)>,
 }
 
 /// A query to the automaton service. In JSON: `{"formula": "...", "exclusive": false}`, plus
@@ -187,7 +188,21 @@ mod tests {
             safetensors: vec![1, 2, 3],
             reseed: Some(Reseed {
                 epoch: 2,
-                curricula: vec![(0, "{}".into())],
+                curricula: vec![(
+                    0,
+                    CurriculumState {
+                        stage: 0,
+                        window: Default::default(),
+                        episodes: 0,
+                        stage_episodes: 0,
+                        rng: crate::curriculum::RngState {
+                            seed: [0; 32],
+                            stream: 0,
+                            word_pos: 0,
+                        },
+                        changes: Vec::new(),
+                    },
+                )],
             }),
             evaluate: false,
         });

@@ -19,12 +19,35 @@ use std::time::{Duration, Instant};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+use proto::curriculum::{CurriculumState, MAX_WINDOW, Outcome, RngState};
 use proto::rejections::RejectCounts;
 use proto::wire::{self, AutomatonRequest, Message, Reseed, Weights};
 use proto::{
     ActionSpace, BatchLimits, BoolFormula, Context, EpisodeStats, PredicateSpec, Proposition,
     ReachAvoid, Sequence, TrajectoryBatch,
 };
+
+fn curriculum_state() -> CurriculumState {
+    CurriculumState {
+        stage: 0,
+        window: vec![
+            Outcome {
+                ret: 1.0,
+                success: true,
+            };
+            3
+        ]
+        .into(),
+        episodes: 3,
+        stage_episodes: 3,
+        rng: RngState {
+            seed: [1; 32],
+            stream: 0,
+            word_pos: 96,
+        },
+        changes: Vec::new(),
+    }
+}
 
 fn corpus_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus")
@@ -81,7 +104,7 @@ fn batch(envs: usize, steps: usize, discrete: Option<usize>) -> TrajectoryBatch 
             success: true,
             stage: 0,
         }],
-        curriculum: Some("{}".into()),
+        curriculum: Some(curriculum_state()),
         stage: 0,
         eval_success: Some(0.5),
         weights_refused: RejectCounts::default(),
@@ -107,7 +130,7 @@ fn seeds() -> Vec<(&'static str, Message)> {
                 safetensors: vec![8, 0, 0, 0, 0, 0, 0, 0, b'{', b'}', b' ', b' '],
                 reseed: Some(Reseed {
                     epoch: 2,
-                    curricula: vec![(0, "{}".into())],
+                    curricula: vec![(0, curriculum_state())],
                 }),
                 evaluate: true,
             }),
@@ -252,6 +275,7 @@ enum Mutation {
     Param(usize, f64, bool),
     /// A sequence with many steps or a huge formula.
     LongSequence(usize),
+    /// No curriculum state, an oversized window, a non-finite return, or another stage.
     Curriculum(usize),
     Refused(usize),
 }
@@ -287,7 +311,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         )
             .prop_map(|(i, v, r)| Mutation::Param(i, v, r)),
         (60usize..300).prop_map(Mutation::LongSequence),
-        prop_oneof![Just(0usize), Just(5 << 20)].prop_map(Mutation::Curriculum),
+        (0usize..4).prop_map(Mutation::Curriculum),
         (200usize..400).prop_map(Mutation::Refused),
     ]
 }
@@ -406,7 +430,23 @@ fn apply(b: &mut TrajectoryBatch, m: &Mutation) {
                 c.sequence = Sequence::new(vec![step; len]);
             }
         }
-        Mutation::Curriculum(len) => b.curriculum = Some("x".repeat(len)),
+        Mutation::Curriculum(kind) => match (kind, b.curriculum.as_mut()) {
+            (0, _) => b.curriculum = None,
+            (1, Some(c)) => {
+                c.window = curriculum_state()
+                    .window
+                    .into_iter()
+                    .cycle()
+                    .take(MAX_WINDOW + 1)
+                    .collect()
+            }
+            (2, Some(c)) => c.window.push_back(Outcome {
+                ret: f32::NAN,
+                success: false,
+            }),
+            (_, Some(c)) => c.stage += 1,
+            _ => {}
+        },
         Mutation::Refused(senders) => {
             for s in 0..senders {
                 b.weights_refused.add(&s.to_string(), "invalid");
@@ -519,6 +559,11 @@ fn check_invariants(b: &TrajectoryBatch) {
     );
     assert!(b.episodes.iter().all(|e| e.ret.is_finite() && e.length > 0));
     assert!(b.eval_success.is_none_or(|e| (0.0..=1.0).contains(&e)));
+    assert!(b.curriculum.as_ref().is_none_or(|c| {
+        c.window.len() <= MAX_WINDOW
+            && c.window.iter().all(|o| o.ret.is_finite())
+            && c.stage == b.stage as usize
+    }));
     assert!(b.contexts.iter().all(|c| {
         c.props
             .iter()

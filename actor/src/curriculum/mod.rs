@@ -19,14 +19,16 @@
 //! paper's curricula have no fallback (they only advance), so the shipped configurations
 //! leave it out; it exists for runs that regress after a stage change.
 //!
-//! **Checkpoints.** [`CurriculumState`] (stage, window, counters, the sampler's ChaCha8 RNG
-//! state) is serde-serialisable; [`Curriculum::from_state`] resumes exactly.
+//! **Checkpoints.** [`Curriculum::state`] is the progress as `proto` carries it (stage, window,
+//! counters, the sampler's ChaCha8 RNG position); [`Curriculum::from_state`] checks it against
+//! the configuration and resumes exactly.
 
 pub mod sampler;
 
 use std::collections::VecDeque;
 use std::sync::OnceLock;
 
+pub use proto::curriculum::{CurriculumState, Outcome, RngState, StageChange};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
@@ -205,6 +207,8 @@ pub enum ConfigError {
     Window,
     #[error("no curriculum for {0}")]
     Missing(EnvKind),
+    #[error("a curriculum state that does not fit its configuration: {0}")]
+    State(String),
 }
 
 impl CurriculumConfig {
@@ -280,139 +284,111 @@ impl CurriculumConfig {
     }
 }
 
-/// One finished episode in the window.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Outcome {
-    pub ret: f32,
-    pub success: bool,
-}
-
-/// A stage change.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct StageChange {
-    pub from: usize,
-    pub to: usize,
-    /// Episodes recorded in total when it happened.
-    pub episode: u64,
-    /// The window's metric that triggered it.
-    pub metric: f64,
-}
-
-/// Everything a checkpoint needs to resume a curriculum exactly.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CurriculumState {
-    /// Current stage, 0-based.
-    pub stage: usize,
-    pub window: VecDeque<Outcome>,
-    /// Episodes recorded (of any stage).
-    pub episodes: u64,
-    /// Episodes recorded in the current stage.
-    pub stage_episodes: u64,
-    /// The sampler's random number generator.
-    pub rng: EnvRng,
-    pub changes: Vec<StageChange>,
-}
-
-impl CurriculumState {
-    /// Whether this state can belong to a curriculum of `config` (a state from the wire is
-    /// not trusted: the learner stores it in checkpoints and hands it back to actors).
-    pub fn check(&self, config: &CurriculumConfig) -> Result<(), String> {
-        if self.stage >= config.stages.len() {
-            return Err(format!(
-                "curriculum stage {} of {} stages",
-                self.stage,
-                config.stages.len()
-            ));
-        }
-        if self.window.len() > config.window {
-            return Err(format!(
-                "curriculum window of {} episodes (at most {})",
-                self.window.len(),
-                config.window
-            ));
-        }
-        if self.window.iter().any(|o| !o.ret.is_finite()) {
-            return Err("non-finite return in the curriculum window".into());
-        }
-        if self.stage_episodes > self.episodes {
-            return Err(format!(
-                "{} episodes in the stage but {} in all",
-                self.stage_episodes, self.episodes
-            ));
-        }
-        let stages = config.stages.len();
-        if let Some(c) = self
-            .changes
-            .iter()
-            .find(|c| c.from >= stages || c.to >= stages || !c.metric.is_finite())
-        {
-            return Err(format!(
-                "curriculum change {} → {} (metric {}) is not between its {stages} stages",
-                c.from, c.to, c.metric
-            ));
-        }
-        Ok(())
-    }
-}
-
 /// A curriculum: configuration plus progress.
 #[derive(Clone, Debug)]
 pub struct Curriculum {
     config: CurriculumConfig,
-    state: CurriculumState,
+    /// Current stage, 0-based.
+    stage: usize,
+    window: VecDeque<Outcome>,
+    /// Episodes recorded (of any stage).
+    episodes: u64,
+    /// Episodes recorded in the current stage.
+    stage_episodes: u64,
+    changes: Vec<StageChange>,
+    rng: EnvRng,
+}
+
+/// A ChaCha8 generator's position, as the wire and checkpoints carry it.
+pub fn rng_state(rng: &EnvRng) -> RngState {
+    RngState {
+        seed: rng.get_seed(),
+        stream: rng.get_stream(),
+        word_pos: rng.get_word_pos(),
+    }
+}
+
+/// The generator at a carried position.
+pub fn rng_from_state(s: &RngState) -> EnvRng {
+    let mut rng = EnvRng::from_seed(s.seed);
+    rng.set_stream(s.stream);
+    rng.set_word_pos(s.word_pos);
+    rng
 }
 
 impl Curriculum {
     pub fn new(config: CurriculumConfig, seed: u64) -> Result<Curriculum, ConfigError> {
         config.validate()?;
-        Ok(Curriculum {
-            config,
-            state: CurriculumState {
-                stage: 0,
-                window: VecDeque::new(),
-                episodes: 0,
-                stage_episodes: 0,
-                rng: EnvRng::seed_from_u64(seed),
-                changes: Vec::new(),
-            },
-        })
+        Ok(Curriculum::fresh(config, seed))
     }
 
     /// The paper's curriculum for `env`.
     pub fn paper(env: EnvKind, seed: u64) -> Curriculum {
-        let config = CurriculumConfig::paper(env);
-        let state = CurriculumState {
+        Curriculum::fresh(CurriculumConfig::paper(env), seed)
+    }
+
+    fn fresh(config: CurriculumConfig, seed: u64) -> Curriculum {
+        Curriculum {
+            config,
             stage: 0,
             window: VecDeque::new(),
             episodes: 0,
             stage_episodes: 0,
-            rng: EnvRng::seed_from_u64(seed),
             changes: Vec::new(),
-        };
-        Curriculum { config, state }
+            rng: EnvRng::seed_from_u64(seed),
+        }
     }
 
-    /// Resumes from a checkpointed state.
+    /// Resumes from a checkpointed state, once it is checked against `config` (a state from
+    /// the wire or a checkpoint file is not trusted).
     pub fn from_state(
         config: CurriculumConfig,
-        mut state: CurriculumState,
+        state: CurriculumState,
     ) -> Result<Curriculum, ConfigError> {
         config.validate()?;
-        state.stage = state.stage.min(config.stages.len() - 1);
-        Ok(Curriculum { config, state })
+        state
+            .check(config.stages.len(), config.window)
+            .map_err(ConfigError::State)?;
+        Ok(Curriculum {
+            stage: state.stage,
+            window: state.window,
+            episodes: state.episodes,
+            stage_episodes: state.stage_episodes,
+            changes: state.changes,
+            rng: rng_from_state(&state.rng),
+            config,
+        })
+    }
+
+    /// The progress to checkpoint: [`Curriculum::from_state`] of it continues exactly.
+    pub fn state(&self) -> CurriculumState {
+        CurriculumState {
+            stage: self.stage,
+            window: self.window.clone(),
+            episodes: self.episodes,
+            stage_episodes: self.stage_episodes,
+            rng: rng_state(&self.rng),
+            changes: self.changes.clone(),
+        }
+    }
+
+    /// Episodes in the window, oldest first.
+    pub fn window(&self) -> &VecDeque<Outcome> {
+        &self.window
+    }
+
+    /// The stage changes so far.
+    pub fn changes(&self) -> &[StageChange] {
+        &self.changes
     }
 
     pub fn config(&self) -> &CurriculumConfig {
         &self.config
     }
 
-    pub fn state(&self) -> &CurriculumState {
-        &self.state
-    }
-
     /// The current stage, 0-based (the paper's stage `stage() + 1`).
     pub fn stage(&self) -> usize {
-        self.state.stage
+        self.stage
     }
 
     pub fn num_stages(&self) -> usize {
@@ -421,14 +397,14 @@ impl Curriculum {
 
     /// Jumps to a stage (clamped), clearing the window.
     pub fn set_stage(&mut self, stage: usize) {
-        self.state.stage = stage.min(self.config.stages.len() - 1);
-        self.state.window.clear();
-        self.state.stage_episodes = 0;
+        self.stage = stage.min(self.config.stages.len() - 1);
+        self.window.clear();
+        self.stage_episodes = 0;
     }
 
     /// The window's metric, once it holds at least one episode.
     pub fn metric(&self) -> Option<f64> {
-        let w = &self.state.window;
+        let w = &self.window;
         if w.is_empty() {
             return None;
         }
@@ -441,34 +417,31 @@ impl Curriculum {
 
     /// Whether the window is full.
     pub fn window_full(&self) -> bool {
-        self.state.window.len() >= self.config.window
+        self.window.len() >= self.config.window
     }
 
     /// Records a finished episode sampled in `stage` (ignored unless it is the current stage).
     /// Returns the stage change it triggered, if any.
     pub fn record(&mut self, stage: Option<usize>, ret: f32, success: bool) -> Option<StageChange> {
-        if stage != Some(self.state.stage) {
+        if stage != Some(self.stage) {
             return None;
         }
-        let st = &mut self.state;
-        st.episodes += 1;
-        st.stage_episodes += 1;
-        st.window.push_back(Outcome { ret, success });
-        while st.window.len() > self.config.window {
-            st.window.pop_front();
+        self.episodes += 1;
+        self.stage_episodes += 1;
+        self.window.push_back(Outcome { ret, success });
+        while self.window.len() > self.config.window {
+            self.window.pop_front();
         }
         if !self.window_full() {
             return None;
         }
         let metric = self.metric()?;
-        let stage = self.state.stage;
+        let stage = self.stage;
         let last = self.config.stages.len() - 1;
         let target = match (self.config.stages[stage].kappa, self.config.fallback) {
             (Some(k), _) if stage < last && metric >= k => Some(stage + 1),
             (_, Some(fb))
-                if stage > 0
-                    && self.state.stage_episodes >= fb.min_episodes
-                    && metric < fb.below =>
+                if stage > 0 && self.stage_episodes >= fb.min_episodes && metric < fb.below =>
             {
                 Some(stage - 1)
             }
@@ -477,7 +450,7 @@ impl Curriculum {
         let change = StageChange {
             from: stage,
             to: target,
-            episode: self.state.episodes,
+            episode: self.episodes,
             metric,
         };
         tracing::info!(
@@ -485,28 +458,28 @@ impl Curriculum {
             from = stage + 1,
             to = target + 1,
             metric,
-            episode = self.state.episodes,
+            episode = self.episodes,
             "curriculum stage change"
         );
-        self.state.stage = target;
-        self.state.window.clear();
-        self.state.stage_episodes = 0;
-        self.state.changes.push(change);
+        self.stage = target;
+        self.window.clear();
+        self.stage_episodes = 0;
+        self.changes.push(change);
         Some(change)
     }
 
     /// Samples a task of the current stage on `env`'s current configuration (which the
     /// sampler may redraw, for FalloutWorld, to make the task feasible).
     pub fn sample(&mut self, env: &mut AnyEnv) -> Task {
-        let stage = self.state.stage;
+        let stage = self.stage;
         let spec = self.sample_spec(env);
         Task::sequence(spec, Some(stage))
     }
 
     /// As [`Curriculum::sample`], returning the sequence only.
     pub fn sample_spec(&mut self, env: &mut AnyEnv) -> SequenceSpec {
-        let stage = &self.config.stages[self.state.stage];
-        let rng = &mut self.state.rng;
+        let stage = &self.config.stages[self.stage];
+        let rng = &mut self.rng;
         let total: f64 = stage.tasks.iter().map(|t| t.p.max(0.0)).sum();
         let mut u = rng.random::<f64>() * total;
         let mut shape = &stage.tasks[0].shape;
@@ -527,7 +500,7 @@ impl Curriculum {
         }
         tracing::warn!(
             env = %env.kind(),
-            stage = self.state.stage + 1,
+            stage = self.stage + 1,
             "could not sample a valid task; using a trivial one"
         );
         SequenceSpec {
