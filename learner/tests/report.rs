@@ -9,12 +9,8 @@ use learner::metrics::{MetricsLog, Row};
 use learner::report::{self, Group};
 use rand::{Rng, SeedableRng};
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("plato-report-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+mod common;
+use common::Scratch;
 
 fn result(name: &str, kind: SpecKind, rng: &mut rand::rngs::StdRng) -> SpecResult {
     let episodes = 64;
@@ -67,7 +63,8 @@ fn mean_std(xs: &[f64]) -> (f64, f64) {
 
 #[test]
 fn cells_and_curves_are_the_runs_figures() {
-    let root = scratch("cells");
+    let scratch = Scratch::new("report-cells");
+    let root = scratch.path();
     let dirs: Vec<PathBuf> = (0..3).map(|i| root.join(format!("s{i}"))).collect();
     // The third run trained longer: only the steps all three evaluated at are on the curve.
     let runs: Vec<Vec<SpecResult>> = dirs
@@ -146,12 +143,12 @@ fn cells_and_curves_are_the_runs_figures() {
     let png = root.join("curves.png");
     report::plot_curves(&rep.curves, report::Band::Ci95, "test", &png).unwrap();
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 #[test]
 fn runs_that_do_not_fit_together_are_refused_with_the_reason() {
-    let root = scratch("refused");
+    let scratch = Scratch::new("report-refused");
+    let root = scratch.path();
     let (a, b) = (root.join("a"), root.join("b"));
     fake_run(&a, 1, 6);
     fake_run(&b, 2, 6);
@@ -197,5 +194,4 @@ fn runs_that_do_not_fit_together_are_refused_with_the_reason() {
     std::fs::write(a.join("eval-finite.json"), "[{").unwrap();
     let err = report::build(&[group(vec![a])], "finite").unwrap_err();
     assert!(err.contains("eval-finite.json"), "{err}");
-    let _ = std::fs::remove_dir_all(&root);
 }

@@ -2,10 +2,10 @@
 //! the same metrics for updates 3 and 4 and the same final weights as a run of 4 updates in
 //! one go (checkpoints every 2 updates, so both pass a checkpoint boundary at update 2).
 
-use actor::{EnvKind, PropSetKind};
-use learner::TrainConfig;
-use learner::embedded::{TrainOptions, train};
-use policy::Method;
+mod common;
+
+use common::{Scratch, small_xyz, xyz_run};
+use learner::embedded::train;
 
 fn tensors(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
     let st = safetensors::SafeTensors::deserialize(bytes).unwrap();
@@ -20,36 +20,20 @@ fn tensors(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn resumed_run_matches_the_uninterrupted_one() {
-    let base = std::env::temp_dir().join(format!("plato-resume-{}", std::process::id()));
+    let base = Scratch::new("resume");
     let (a, b) = (base.join("a"), base.join("b"));
-    let mut config = TrainConfig::paper("xyz");
-    config.paper_networks = false;
-    config.checkpoint_every = 2;
-    config.ppo.num_envs = 8;
-    config.ppo.num_steps = 32;
-    config.ppo.minibatch_size = 64;
-    config.ppo.epochs = 2;
-    let opts = |out: std::path::PathBuf, resume: bool, updates: u64| TrainOptions {
-        env: EnvKind::Xyz,
-        method: Method::Plato,
-        seed: 7,
-        out,
-        config: {
-            let mut c = config.clone();
-            c.ppo.total_steps = updates * 8 * 32;
-            c
-        },
-        resume,
-        props: PropSetKind::Continuous,
-        progress: false,
-        eval_every: 0,
-        eval_episodes: 0,
+    let opts = |out: &std::path::Path, resume: bool, updates: u64| {
+        let mut config = small_xyz(8, 32, updates);
+        config.checkpoint_every = 2;
+        config.ppo.minibatch_size = 64;
+        config.ppo.epochs = 2;
+        xyz_run(out, 7, config, resume)
     };
-    let full = train(&opts(a.clone(), false, 4)).unwrap();
+    let full = train(&opts(&a, false, 4)).unwrap();
     assert_eq!(full.updates, 4);
-    let short = train(&opts(b.clone(), false, 2)).unwrap();
+    let short = train(&opts(&b, false, 2)).unwrap();
     assert_eq!(short.updates, 2);
-    let resumed = train(&opts(b.clone(), true, 4)).unwrap();
+    let resumed = train(&opts(&b, true, 4)).unwrap();
     assert_eq!(resumed.updates, 4);
     let rows = |r: &learner::embedded::TrainSummary| -> Vec<(u64, usize, String)> {
         r.history
@@ -71,5 +55,4 @@ fn resumed_run_matches_the_uninterrupted_one() {
     let wa = std::fs::read(a.join("final.safetensors")).unwrap();
     let wb = std::fs::read(b.join("final.safetensors")).unwrap();
     assert_eq!(tensors(&wa), tensors(&wb));
-    std::fs::remove_dir_all(&base).ok();
 }

@@ -2,47 +2,29 @@
 //! small networks and 60-step episodes. The value loss falls when the learner fits a fixed batch, and the success
 //! rate rises over training (a random policy rarely reaches a goal within 60 steps).
 
-use actor::{EnvKind, PropSetKind};
+mod common;
+
+use actor::EnvKind;
+use common::{Scratch, serial, small_xyz, xyz_run};
 use learner::TrainConfig;
-use learner::embedded::{TrainOptions, train};
+use learner::embedded::train;
 use policy::Method;
 
-/// burn's CPU device has one process-wide RNG: tests that build networks run one at a time so
-/// each stays deterministic.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 fn tiny_config(updates: u64) -> TrainConfig {
-    let mut c = TrainConfig::paper("xyz");
-    c.paper_networks = false;
-    c.checkpoint_every = 0;
-    c.ppo.num_envs = 32;
-    c.ppo.num_steps = 64;
+    let mut c = small_xyz(32, 64, updates);
     c.ppo.epochs = 4;
     c.ppo.minibatch_size = 256;
     c.ppo.learning_rate = 3e-3;
     c.ppo.max_episode_length = 60;
     c.ppo.gamma = 0.98;
-    c.ppo.total_steps = updates * 32 * 64;
     c
 }
 
 #[test]
 fn success_rises_on_a_tiny_task() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let out = std::env::temp_dir().join(format!("plato-smoke-{}", std::process::id()));
-    let summary = train(&TrainOptions {
-        env: EnvKind::Xyz,
-        method: Method::Plato,
-        seed: 3,
-        out: out.clone(),
-        config: tiny_config(150),
-        resume: false,
-        props: PropSetKind::Continuous,
-        progress: false,
-        eval_every: 0,
-        eval_episodes: 0,
-    })
-    .expect("training runs");
+    let _serial = serial();
+    let out = Scratch::new("smoke");
+    let summary = train(&xyz_run(out.path(), 3, tiny_config(150), false)).expect("training runs");
     let h = &summary.history;
     assert_eq!(h.len(), 150);
     let rate = |rows: &[learner::metrics::Row]| {
@@ -67,12 +49,11 @@ fn success_rises_on_a_tiny_task() {
     ] {
         assert!(out.join(f).exists(), "missing {f}");
     }
-    std::fs::remove_dir_all(&out).ok();
 }
 
 #[test]
 fn value_loss_falls_on_a_fixed_batch() {
-    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = serial();
     use actor::collector::Collector;
     use actor::{Curriculum, EnvConfig};
     let c = tiny_config(1);
