@@ -6,13 +6,22 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// A workspace binary, next to the test executable's `deps/` directory.
+/// A workspace binary, next to the test executable's `deps/` directory. The first call in a
+/// test process builds the three service binaries with the test's own profile, so
+/// `cargo test -p e2e` works on its own and never runs binaries older than the sources (an
+/// up-to-date build takes a fraction of a second). `PLATO_E2E_NO_BUILD=1` skips the build.
 pub fn bin(name: &str) -> PathBuf {
+    static BUILT: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     let exe = std::env::current_exe().expect("test executable path");
     let dir = exe
         .parent()
         .and_then(Path::parent)
         .expect("target/<profile>/deps");
+    if std::env::var_os("PLATO_E2E_NO_BUILD").is_none()
+        && let Err(e) = BUILT.get_or_init(|| build_services(dir))
+    {
+        panic!("{e}");
+    }
     let p = dir.join(name);
     assert!(
         p.exists(),
@@ -20,6 +29,43 @@ pub fn bin(name: &str) -> PathBuf {
         p.display()
     );
     p
+}
+
+/// `cargo build` of the service binaries into `dir` (`target/<profile>`).
+fn build_services(dir: &Path) -> Result<(), String> {
+    let profile = dir
+        .file_name()
+        .and_then(|n| n.to_str())
+        .ok_or_else(|| format!("no profile in {}", dir.display()))?;
+    let target = dir
+        .parent()
+        .ok_or_else(|| format!("no target directory above {}", dir.display()))?;
+    // The `cargo` that runs the tests, else the one on PATH.
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.args(["build", "--quiet", "--profile"])
+        .arg(if profile == "debug" { "dev" } else { profile })
+        .arg("--target-dir")
+        .arg(target)
+        .args([
+            "-p",
+            "automaton-service",
+            "-p",
+            "actor",
+            "-p",
+            "learner",
+            "--bins",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
+    let status = cmd.status().map_err(|e| format!("running {cmd:?}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "building the service binaries failed ({status}): {cmd:?}; build them with \
+             `cargo build --release --workspace`, or set PLATO_E2E_NO_BUILD=1 to use those there"
+        ))
+    }
 }
 
 /// A loopback port nobody listens on, outside the ephemeral range (see
