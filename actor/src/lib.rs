@@ -18,6 +18,10 @@
 //! - [`service`]: the actor over zenoh: weights in, trajectories out;
 //! - [`render`]: trajectory pictures (PNG);
 //! - [`bench`]: environment throughput.
+//!
+//! # In one training step
+//! Steps 1 and 2 of the path in the `learner` crate's documentation: [`collector`] steps the
+//! environments into a batch, [`service`] publishes it and loads the weights that come back.
 
 pub mod bench;
 pub mod collector;

@@ -191,7 +191,8 @@ fn serve(connect: &transport::ConnectArgs, cfg: actor::service::ActorConfig) -> 
     let s = stop.clone();
     ctrlc::set_handler(move || s.store(true, Ordering::SeqCst)).map_err(|e| e.to_string())?;
     let session = transport::open(connect).map_err(|e| e.to_string())?;
-    let stats = actor::service::run_actor(&session, &connect.keys(), &cfg, &stop)?;
+    let stats = actor::service::run_actor(&session, &connect.keys(), &cfg, &stop)
+        .map_err(|e| e.to_string())?;
     tracing::info!(?stats, "actor stopped");
     Ok(())
 }

@@ -399,6 +399,18 @@ impl Acting<'_> {
     }
 }
 
+/// Why an actor stopped: its zenoh endpoints failed. Refused weights and an absent automaton
+/// service never end an actor; they are logged, counted and waited out.
+#[derive(Debug, thiserror::Error)]
+pub enum ActorError {
+    #[error("{doing}: {source}")]
+    Zenoh {
+        doing: &'static str,
+        #[source]
+        source: zenoh::Error,
+    },
+}
+
 /// Runs an actor on `session` until `stop` is set. Weights that fail their checks are refused,
 /// logged and counted (and reported to the learner with the next batch); they never end it.
 pub fn run_actor(
@@ -406,23 +418,24 @@ pub fn run_actor(
     keys: &Keys,
     cfg: &ActorConfig,
     stop: &AtomicBool,
-) -> Result<ActorStats, String> {
+) -> Result<ActorStats, ActorError> {
+    let zenoh = |doing: &'static str| move |source| ActorError::Zenoh { doing, source };
     let _token = session
         .liveliness()
         .declare_token(keys.actor_alive(cfg.id))
         .wait()
-        .map_err(|e| format!("declaring actor liveliness: {e}"))?;
+        .map_err(zenoh("declaring actor liveliness"))?;
     let sub = session
         .declare_subscriber(keys.weights())
         .wait()
-        .map_err(|e| format!("subscribing to weights: {e}"))?;
+        .map_err(zenoh("subscribing to weights"))?;
     let inbox = WeightsInbox {
         sub,
         latest_key: keys.weights_latest(),
         refused: Default::default(),
     };
     let publisher = Reliable::declare(session, keys.trajectories(cfg.id))
-        .map_err(|e| format!("declaring the trajectory publisher: {e}"))?;
+        .map_err(zenoh("declaring the trajectory publisher"))?;
     let mut stats = ActorStats::default();
     let mut remote = RemoteSequences::new(session, keys);
     let probe = AnyEnv::by_kind(cfg.env.kind);
@@ -480,7 +493,7 @@ pub fn run_actor(
         let sending = proto::profile::span(proto::profile::Phase::Send);
         publisher
             .put(wire::encode(&Message::Trajectory(Box::new(batch))))
-            .map_err(|e| format!("publishing a batch: {e}"))?;
+            .map_err(zenoh("publishing a batch"))?;
         drop(sending);
         tracing::debug!(actor = cfg.id, version, "batch published");
         evaluate = if cfg.sync {

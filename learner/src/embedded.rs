@@ -14,6 +14,7 @@ use policy::Method;
 use transport::{ConnectArgs, Keys};
 
 use crate::config::TrainConfig;
+use crate::error::LearnerError;
 pub use crate::training::TrainSummary;
 use crate::training::{LearnerOptions, run_learner};
 
@@ -71,16 +72,15 @@ pub fn actor_config(opts: &TrainOptions, a: usize) -> ActorConfig {
 
 /// Trains in one process: opens an isolated zenoh session and runs the automaton service,
 /// `num_actors` actor threads and the learner on it.
-pub fn train(opts: &TrainOptions) -> Result<TrainSummary, String> {
-    let session = transport::open(&ConnectArgs::default()).map_err(|e| e.to_string())?;
+pub fn train(opts: &TrainOptions) -> Result<TrainSummary, LearnerError> {
+    let session = transport::open(&ConnectArgs::default())?;
     let keys = Keys::new(transport::keys::DEFAULT_PREFIX);
     let stop = Arc::new(AtomicBool::new(false));
     let service = automaton_service::service::AutomatonService::start(
         &session,
         &keys,
         automaton_service::service::ServiceConfig::default(),
-    )
-    .map_err(|e| format!("starting the automaton service: {e}"))?;
+    )?;
     let actors = opts.config.num_actors.max(1);
     let mut handles = Vec::with_capacity(actors);
     for a in 0..actors {
@@ -94,7 +94,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, String> {
             std::thread::Builder::new()
                 .name(format!("actor-{a}"))
                 .spawn(move || run_actor(&session, &keys, &cfg, &stop))
-                .map_err(|e| e.to_string())?,
+                .map_err(|source| LearnerError::ActorThread { actor: a, source })?,
         );
     }
     let learner = LearnerOptions {

@@ -6,6 +6,7 @@
 //! - [`training`]: the training loop, the learner over zenoh: trajectories in, versioned weights out;
 //! - [`embedded`]: the embedded default: automaton service, learner and actors in one process;
 //! - [`signals`]: SIGTERM/SIGINT → checkpoint and stop;
+//! - [`error`]: [`LearnerError`], why a run could not start or go on;
 //! - [`eval`]: the paper's evaluation tables;
 //! - [`probe`]: goal-conditioning probes on FalloutWorld;
 //! - [`metrics`]: CSV, TensorBoard events and learning-curve PNGs;
@@ -25,6 +26,7 @@
 pub mod checkpoint;
 pub mod config;
 pub mod embedded;
+pub mod error;
 pub mod eval;
 pub mod metrics;
 pub mod ppo;
@@ -36,4 +38,5 @@ pub mod stats;
 pub mod training;
 
 pub use config::{PpoConfig, TrainConfig};
+pub use error::LearnerError;
 pub use ppo::{Ppo, UpdateStats};

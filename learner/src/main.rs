@@ -246,7 +246,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 proto::profile::enable();
             }
             let start = std::time::Instant::now();
-            let summary = train(&opts)?;
+            let summary = train(&opts).map_err(|e| e.to_string())?;
             report(&opts, &summary);
             if profile {
                 let table = proto::profile::report(
@@ -278,7 +278,8 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             let stop = learner::signals::stop_flag();
             let summary =
-                learner::training::run_learner(&session, &connect.keys(), &learner, &stop)?;
+                learner::training::run_learner(&session, &connect.keys(), &learner, &stop)
+                    .map_err(|e| e.to_string())?;
             tracing::info!(
                 stale = summary.stale,
                 rejected = summary.rejected,

@@ -32,6 +32,8 @@ use std::time::{Duration, Instant};
 use actor::{CurriculumConfig, Env};
 use indicatif::{ProgressBar, ProgressStyle};
 use proto::CurriculumState;
+
+use crate::error::LearnerError;
 use proto::wire::{self, Message, Reseed, Weights};
 use proto::{BatchLimits, TrajectoryBatch};
 use rand::RngCore;
@@ -109,11 +111,11 @@ pub fn run_learner(
     keys: &Keys,
     opts: &LearnerOptions,
     stop: &AtomicBool,
-) -> Result<TrainSummary, String> {
+) -> Result<TrainSummary, LearnerError> {
     let c = &opts.run.config;
-    std::fs::create_dir_all(&opts.run.out)
-        .map_err(|e| format!("creating {}: {e}", opts.run.out.display()))?;
-    let mut net = net_config_sized(opts.run.env, opts.run.method, c.sizes(opts.run.env)?);
+    std::fs::create_dir_all(&opts.run.out).map_err(LearnerError::io("creating", &opts.run.out))?;
+    let sizes = c.sizes(opts.run.env).map_err(LearnerError::Config)?;
+    let mut net = net_config_sized(opts.run.env, opts.run.method, sizes);
     net.std_head = c.std_head;
     let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.run.seed);
     let Start {
@@ -126,7 +128,8 @@ pub fn run_learner(
     let first_update = update;
     write_run_files(opts, &net)?;
     let resume_at = opts.run.resume.then_some(ResumePoint { update, step });
-    let mut log = MetricsLog::open(&opts.run.out, resume_at).map_err(|e| e.to_string())?;
+    let mut log = MetricsLog::open(&opts.run.out, resume_at)
+        .map_err(LearnerError::io("opening the metrics in", &opts.run.out))?;
     let mut stats = StatsFile::open(opts, update, step, ppo.version);
     let endpoints = declare_endpoints(session, keys)?;
     let intake = Intake::new(session, keys, opts, &net, &endpoints);
@@ -183,11 +186,13 @@ pub fn run_learner(
             && let Some(e) = evaluating.take()
             && best.is_none_or(|b| success > b)
         {
-            checkpoint::save_best(&opts.run.out, &e.weights, e.version, e.step, success)?;
+            checkpoint::save_best(&opts.run.out, &e.weights, e.version, e.step, success)
+                .map_err(LearnerError::Checkpoint)?;
             best = Some(success);
         }
         let bookkeeping = profile::span(Phase::Bookkeeping);
-        log.push(row).map_err(|e| e.to_string())?;
+        log.push(row)
+            .map_err(LearnerError::io("writing the metrics in", &opts.run.out))?;
         stats.stats.skipped_minibatches += result.skipped as u64;
         stats.progress(update, step, ppo.version);
         stats.save();
@@ -219,8 +224,8 @@ pub fn run_learner(
     if interrupted {
         tracing::info!(update, "stopping: writing a checkpoint");
     } else {
-        std::fs::write(checkpoint::final_path(&opts.run.out), ppo.weights())
-            .map_err(|e| e.to_string())?;
+        let path = checkpoint::final_path(&opts.run.out);
+        std::fs::write(&path, ppo.weights()).map_err(LearnerError::io("writing", &path))?;
     }
     save(opts, &ppo, update, step, secs, &curricula)?;
     if let Err(e) = plot(
@@ -277,7 +282,7 @@ fn reseed_from(update: u64, curricula: &BTreeMap<u32, CurriculumState>) -> Resee
 
 /// With `--resume`, loads the checkpoint's weights, optimizer state, RNG, counters and
 /// curricula into `ppo`; otherwise a fresh start. Actors restart their episodes either way.
-fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, String> {
+fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, LearnerError> {
     if !opts.run.resume {
         return Ok(Start {
             update: 0,
@@ -287,19 +292,17 @@ fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, String> {
             reseed: reseed_from(0, &BTreeMap::new()),
         });
     }
-    let ck = checkpoint::load(&opts.run.out)?;
+    let ck = checkpoint::load(&opts.run.out).map_err(LearnerError::Checkpoint)?;
     if ck.state.env != opts.run.env.name() || ck.state.method != opts.run.method.name() {
-        return Err(format!(
-            "checkpoint in {} is {} on {}, not {} on {}",
-            opts.run.out.display(),
-            ck.state.method,
-            ck.state.env,
-            opts.run.method,
-            opts.run.env
-        ));
+        return Err(LearnerError::OtherRun {
+            run: opts.run.out.clone(),
+            found: format!("{} on {}", ck.state.method, ck.state.env),
+            wanted: format!("{} on {}", opts.run.method, opts.run.env),
+        });
     }
-    ppo.load_weights(&ck.weights).map_err(|e| e.to_string())?;
-    ppo.load_optimizer_state(&ck.optimizer)?;
+    ppo.load_weights(&ck.weights)?;
+    ppo.load_optimizer_state(&ck.optimizer)
+        .map_err(LearnerError::Checkpoint)?;
     ppo.set_rng(ck.state.ppo_rng.clone());
     let curricula = checked_curricula(ck.state.curricula, opts.run.env);
     let update = ck.state.update;
@@ -350,14 +353,14 @@ struct Endpoints {
     _alive: Subscriber<()>,
 }
 
-fn declare_endpoints(session: &zenoh::Session, keys: &Keys) -> Result<Endpoints, String> {
+fn declare_endpoints(session: &zenoh::Session, keys: &Keys) -> Result<Endpoints, LearnerError> {
     let token = session
         .liveliness()
         .declare_token(keys.learner_alive())
         .wait()
-        .map_err(|e| format!("declaring learner liveliness: {e}"))?;
+        .map_err(LearnerError::zenoh("declaring learner liveliness"))?;
     let weights_pub = Reliable::declare(session, keys.weights())
-        .map_err(|e| format!("weights publisher: {e}"))?;
+        .map_err(LearnerError::zenoh("declaring the weights publisher"))?;
     let shared = Arc::new(Shared {
         latest: Mutex::new(Vec::new()),
         alive: Mutex::new(BTreeSet::new()),
@@ -374,7 +377,7 @@ fn declare_endpoints(session: &zenoh::Session, keys: &Keys) -> Result<Endpoints,
             }
         })
         .wait()
-        .map_err(|e| format!("weights queryable: {e}"))?;
+        .map_err(LearnerError::zenoh("declaring the weights queryable"))?;
     let s3 = shared.clone();
     let alive = session
         .liveliness()
@@ -400,11 +403,11 @@ fn declare_endpoints(session: &zenoh::Session, keys: &Keys) -> Result<Endpoints,
             }
         })
         .wait()
-        .map_err(|e| format!("actor liveliness subscriber: {e}"))?;
+        .map_err(LearnerError::zenoh("subscribing to actor liveliness"))?;
     let trajectories = session
         .declare_subscriber(keys.all_trajectories())
         .wait()
-        .map_err(|e| format!("trajectory subscriber: {e}"))?;
+        .map_err(LearnerError::zenoh("subscribing to trajectories"))?;
     Ok(Endpoints {
         instance: rand::rng().next_u64(),
         shared,
@@ -418,7 +421,12 @@ fn declare_endpoints(session: &zenoh::Session, keys: &Keys) -> Result<Endpoints,
 
 impl Endpoints {
     /// Publishes `ppo`'s weights and keeps them for `P/weights/latest`.
-    fn publish(&self, ppo: &Ppo, reseed: Option<Reseed>, evaluate: bool) -> Result<(), String> {
+    fn publish(
+        &self,
+        ppo: &Ppo,
+        reseed: Option<Reseed>,
+        evaluate: bool,
+    ) -> Result<(), LearnerError> {
         let _time = profile::span(Phase::Publish);
         let msg = Message::Weights(Weights {
             version: ppo.version,
@@ -433,7 +441,7 @@ impl Endpoints {
         }
         self.weights_pub
             .put(bytes)
-            .map_err(|e| format!("publishing weights: {e}"))
+            .map_err(LearnerError::zenoh("publishing weights"))
     }
 }
 
@@ -548,7 +556,7 @@ fn gather_batches(
     stop: &AtomicBool,
     stats: &mut StatsFile,
     curricula: &mut BTreeMap<u32, CurriculumState>,
-) -> Result<Option<Vec<TrajectoryBatch>>, String> {
+) -> Result<Option<Vec<TrajectoryBatch>>, LearnerError> {
     let opts = intake.opts;
     let shared = &intake.endpoints.shared;
     let mut got: BTreeMap<u32, TrajectoryBatch> = BTreeMap::new();
@@ -599,7 +607,7 @@ fn gather_batches(
         let sample = match received {
             Ok(Some(s)) => s,
             Ok(None) => continue,
-            Err(e) => return Err(format!("trajectory subscriber closed: {e}")),
+            Err(e) => return Err(LearnerError::zenoh("receiving trajectories")(e)),
         };
         let key = sample.key_expr().as_str();
         // The sender is the key's last chunk, which `P/trajectories/*` matches.
@@ -692,25 +700,24 @@ fn metrics_row(
     }
 }
 
-fn write_run_files(opts: &LearnerOptions, net: &policy::NetConfig) -> Result<(), String> {
-    let err = |e: std::io::Error| e.to_string();
-    std::fs::write(
-        opts.run.out.join("config.toml"),
-        toml::to_string(&opts.run.config).map_err(|e| e.to_string())?,
-    )
-    .map_err(err)?;
+fn write_run_files(opts: &LearnerOptions, net: &policy::NetConfig) -> Result<(), LearnerError> {
+    let write = |name: &str, text: String| {
+        let path = opts.run.out.join(name);
+        std::fs::write(&path, text).map_err(LearnerError::io("writing", &path))
+    };
+    let config = toml::to_string(&opts.run.config)
+        .map_err(|e| LearnerError::Config(format!("serialising the configuration: {e}")))?;
+    write("config.toml", config)?;
     let run_info = serde_json::json!({
         "env": opts.run.env.name(),
         "method": opts.run.method.name(),
         "seed": opts.run.seed,
         "props": format!("{:?}", opts.run.props).to_lowercase(),
     });
-    std::fs::write(opts.run.out.join("run.json"), run_info.to_string()).map_err(err)?;
-    std::fs::write(
-        opts.run.out.join("net.json"),
-        serde_json::to_string_pretty(net).map_err(|e| e.to_string())?,
-    )
-    .map_err(err)
+    write("run.json", run_info.to_string())?;
+    let net = serde_json::to_string_pretty(net)
+        .map_err(|e| LearnerError::Config(format!("serialising the network: {e}")))?;
+    write("net.json", net)
 }
 
 fn save(
@@ -720,7 +727,7 @@ fn save(
     step: u64,
     elapsed: f64,
     curricula: &BTreeMap<u32, CurriculumState>,
-) -> Result<(), String> {
+) -> Result<(), LearnerError> {
     let state = TrainState {
         env: opts.run.env.name().to_string(),
         method: opts.run.method.name().to_string(),
@@ -739,9 +746,10 @@ fn save(
         &Checkpoint {
             state,
             weights: ppo.weights(),
-            optimizer: ppo.optimizer_state()?,
+            optimizer: ppo.optimizer_state().map_err(LearnerError::Checkpoint)?,
         },
     )
+    .map_err(LearnerError::Checkpoint)
 }
 
 /// Whether a decoded batch may count, or the reason and detail of its refusal: its key and body

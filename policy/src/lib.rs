@@ -11,6 +11,10 @@
 //! - [`inference`]: the policy as actors run it (no gradients, cached sequence embeddings);
 //! - [`weights`]: versioned safetensors weights, atomic and finite-checked loading;
 //! - [`heap`]: allocator settings for processes that run the networks.
+//!
+//! # In one training step
+//! Actors act with [`inference`]; the learner's PPO loss runs through [`model`] (step 5 of the
+//! path in the `learner` crate's documentation), and [`weights`] carries the result back.
 
 pub mod config;
 pub mod distribution;

@@ -10,6 +10,9 @@
 //! - [`Abbrev`]: request text (formulae, decoder messages) shortened for logs;
 //! - [`loopback_port`]: a port for `--listen` in tests, benches and local runs.
 //!
+//! In one training step (the path in the `learner` crate's documentation) it carries steps 2
+//! and 6: batches and weights travel through [`Reliable`] publishers on [`keys`].
+//!
 //! Sessions are used synchronously (`zenoh::Wait`): the training loops are CPU-bound and
 //! single-threaded, and zenoh runs its own runtime underneath.
 
