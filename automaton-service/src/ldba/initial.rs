@@ -1,0 +1,248 @@
+//! The initial component (SEJK16 §4, EKS20 §3; the design doc's "Initial component"):
+//! unfolding, the after-function on unfolded states, and the one-shot co-safety obligations
+//! that decide where ε-jumps may wait.
+
+use rustc_hash::{FxHashMap, FxHashSet};
+
+use super::Translator;
+use crate::bdd::{FALSE, MEMO_BYTES, Node, TRUE};
+use crate::formula::{F, Node as N};
+
+impl Translator {
+    /// Unfolding (SEJK16 Def. 4, EKS20 Def. 3.4): every `F G U W R M` is expanded once by its
+    /// fixpoint law (`F ψ ≡ ψ ∨ X F ψ`, `G ψ ≡ ψ ∧ X G ψ`, …) so the current letter's literals
+    /// are explicit; temporal variables then denote next-step obligations.
+    pub fn unfold(&mut self, f: F) -> Node {
+        if let Some(&n) = self.unfold_memo.get(&f) {
+            return n;
+        }
+        let node = self.arena.node(f).clone();
+        let r = match node {
+            N::Tt => TRUE,
+            N::Ff => FALSE,
+            N::Lit { atom, positive } => self.bdd.lit(atom, positive),
+            N::And(xs) => {
+                let mut acc = TRUE;
+                for &x in xs.iter() {
+                    let u = self.unfold(x);
+                    acc = self.bdd.and(acc, u);
+                }
+                acc
+            }
+            N::Or(xs) => {
+                let mut acc = FALSE;
+                for &x in xs.iter() {
+                    let u = self.unfold(x);
+                    acc = self.bdd.or(acc, u);
+                }
+                acc
+            }
+            N::X(_) => self.var(f),
+            N::Fin(a) => {
+                let u = self.unfold(a);
+                let v = self.var(f);
+                self.bdd.or(u, v)
+            }
+            N::Glob(a) => {
+                let u = self.unfold(a);
+                let v = self.var(f);
+                self.bdd.and(u, v)
+            }
+            N::U(a, b) | N::W(a, b) => {
+                let ua = self.unfold(a);
+                let ub = self.unfold(b);
+                let v = self.var(f);
+                let t = self.bdd.and(ua, v);
+                self.bdd.or(ub, t)
+            }
+            N::R(a, b) | N::M(a, b) => {
+                let ua = self.unfold(a);
+                let ub = self.unfold(b);
+                let v = self.var(f);
+                let t = self.bdd.or(ua, v);
+                self.bdd.and(ub, t)
+            }
+        };
+        self.bdd.meter().charge(MEMO_BYTES);
+        self.unfold_memo.insert(f, r);
+        r
+    }
+
+    /// `f` read as an obligation on the next position, in the variable convention of unfolded
+    /// states: `F G U W R M` are their own variables, literals and `X` get an extra `X`.
+    pub(super) fn next_bdd(&mut self, f: F) -> Node {
+        match self.arena.node(f).clone() {
+            N::Tt => TRUE,
+            N::Ff => FALSE,
+            N::And(xs) => {
+                let mut acc = TRUE;
+                for &x in xs.iter() {
+                    let b = self.next_bdd(x);
+                    acc = self.bdd.and(acc, b);
+                }
+                acc
+            }
+            N::Or(xs) => {
+                let mut acc = FALSE;
+                for &x in xs.iter() {
+                    let b = self.next_bdd(x);
+                    acc = self.bdd.or(acc, b);
+                }
+                acc
+            }
+            N::Lit { .. } | N::X(_) => {
+                let x = self.arena.next(f);
+                self.var(x)
+            }
+            _ => self.var(f),
+        }
+    }
+
+    /// The after-function on a residual (EKS20 Def. 3.2, with eager unfolding): given the
+    /// next-step obligations left once the current letter is fixed, the next unfolded state.
+    pub(super) fn af_residual(&mut self, residual: Node) -> Node {
+        if residual <= TRUE {
+            return residual;
+        }
+        if let Some(&s) = self.succ_memo.get(&residual) {
+            return s;
+        }
+        let n_atoms = self.n_atoms;
+        let mut map = FxHashMap::default();
+        for v in self.bdd.support(residual) {
+            if v >= n_atoms
+                && let Some(g) = self.next_formula(v)
+            {
+                let u = self.unfold(g);
+                map.insert(v, u);
+            }
+        }
+        let s = self.bdd.compose(residual, &mut |_, v| map.get(&v).copied());
+        self.bdd.meter().charge(MEMO_BYTES);
+        self.succ_memo.insert(residual, s);
+        s
+    }
+
+    /// The letter classes of an unfolded state: `(residual, label)` pairs, labels restricted to
+    /// the alphabet and non-empty.
+    pub(super) fn letter_classes(&mut self, state: Node) -> Vec<(Node, Node)> {
+        if let Some(c) = self.cof_memo.get(&state) {
+            return c.clone();
+        }
+        let raw = self.bdd.cofactors_below(state, self.n_atoms);
+        let mut out = Vec::with_capacity(raw.len());
+        for (res, label) in raw {
+            let l = self.bdd.and(label, self.care);
+            if l != FALSE {
+                out.push((res, l));
+            }
+        }
+        self.bdd
+            .meter()
+            .charge(MEMO_BYTES + out.len() * size_of::<(Node, Node)>());
+        self.cof_memo.insert(state, out.clone());
+        out
+    }
+
+    /// The af-successors of an unfolded state, by letter class (SEJK16 Def. 5): each successor
+    /// with the letters that lead to it, and whether some residual leading to it owes no
+    /// one-shot obligation. `ff` successors are omitted.
+    pub fn af_successors(&mut self, state: Node) -> Vec<(Node, Node, bool, Node)> {
+        let mut out: Vec<(Node, Node, bool, Node)> = Vec::new();
+        for (res, label) in self.letter_classes(state) {
+            self.bdd.meter().tick();
+            let s = self.af_residual(res);
+            if s == FALSE {
+                continue;
+            }
+            let free = !self.owes_one_shot(res);
+            if let Some(slot) = out.iter_mut().find(|(t, _, _, _)| *t == s) {
+                slot.1 = self.bdd.or(slot.1, label);
+                slot.2 |= free;
+            } else {
+                out.push((s, label, free, res));
+            }
+        }
+        out
+    }
+
+    /// The formula a residual stands for: its next-step obligations as formulae.
+    pub fn refold(&mut self, residual: Node) -> Option<F> {
+        let (cubes, _) = self.bdd.isop(residual, residual);
+        let mut terms = Vec::with_capacity(cubes.len());
+        for c in cubes {
+            let mut conj = Vec::with_capacity(c.len());
+            for (v, positive) in c {
+                if !positive {
+                    return None;
+                }
+                conj.push(self.next_formula(v)?);
+            }
+            terms.push(self.arena.and(conj));
+        }
+        Some(self.arena.or(terms))
+    }
+
+    /// Whether an unfolded state is a syntactic safety formula: every temporal variable in it is
+    /// a safety formula, so the state can only be left towards `ff`.
+    pub fn is_safety_state(&self, state: Node) -> bool {
+        self.bdd.meter().tick();
+        self.bdd.support(state).into_iter().all(|v| {
+            v < self.n_atoms
+                || self
+                    .formula_of_var(v)
+                    .is_some_and(|f| self.arena.info(f).safety)
+        })
+    }
+
+    /// Computes the one-shot obligations of `phi` (see [`Translator::one_shot`]).
+    pub(super) fn compute_one_shot(&mut self, phi: F) {
+        let mut seen: FxHashSet<(F, bool)> = FxHashSet::default();
+        let mut stack = vec![(phi, false)];
+        let mut blocked: FxHashSet<F> = FxHashSet::default();
+        let mut all: FxHashSet<F> = FxHashSet::default();
+        while let Some((f, under_non_cosafety)) = stack.pop() {
+            if !seen.insert((f, under_non_cosafety)) {
+                continue;
+            }
+            let temporal = self.arena.is_temporal(f);
+            if temporal {
+                all.insert(f);
+                if under_non_cosafety || !self.arena.info(f).cosafety {
+                    blocked.insert(f);
+                }
+            }
+            let flag = under_non_cosafety || (temporal && !self.arena.info(f).cosafety);
+            for c in self.arena.children(f) {
+                stack.push((c, flag));
+            }
+        }
+        self.one_shot = all.difference(&blocked).copied().collect();
+    }
+
+    /// Whether a formula, given as a residual (next-step variables), still owes a one-shot
+    /// co-safety obligation in every disjunct: `r[one-shot := ff] = ff`. Jumps from a state
+    /// entered only through such residuals can wait until the initial component has
+    /// discharged the obligation (Owl's "blocking co-safety"); on every accepting run that
+    /// happens infinitely often, since one-shot obligations are never regenerated.
+    pub(super) fn owes_one_shot(&mut self, residual: Node) -> bool {
+        if self.one_shot.is_empty() || residual <= TRUE {
+            return false;
+        }
+        let one_shot_vars: FxHashSet<u32> = self
+            .bdd
+            .support(residual)
+            .into_iter()
+            .filter(|&v| {
+                self.next_formula(v)
+                    .is_some_and(|f| self.one_shot.contains(&f))
+            })
+            .collect();
+        if one_shot_vars.is_empty() {
+            return false;
+        }
+        self.bdd.compose(residual, &mut |_, v| {
+            one_shot_vars.contains(&v).then_some(FALSE)
+        }) == FALSE
+    }
+}

@@ -1,0 +1,384 @@
+//! LTL → limit-deterministic Büchi automaton, in the SEJK16 family (Sickert, Esparza, Jaax,
+//! Křetínský, CAV 2016), as refined by Owl's asymmetric construction and the Master Theorem of
+//! Esparza, Křetínský and Sickert (LICS 2018 / JACM 2020, "EKS20").
+//!
+//! Shape of the result:
+//! - The **initial component** holds af-states: formulae up to propositional equivalence,
+//!   eagerly unfolded ([`Translator::unfold`]), stepped by the after-function
+//!   ([`Translator::af_successors`]). It is deterministic. Edges into syntactic safety states are
+//!   accepting, which is how safety and co-safety formulae are accepted without ε.
+//! - **ε-jumps** guess a set `Y` of ν-subformulae (G, W, R) that hold from now on
+//!   ([`Translator::jumps`]): EKS20 Lemma 5.3 and the asymmetric variant of its Theorem 5.5.
+//!   After the guess the remainder `q[Y]μ` is co-safety and each `ψ ∈ Y` becomes an obligation
+//!   `G(obl(ψ)[Y]μ)` of G(safety) or G(co-safety) type.
+//! - The **accepting component** checks a guess deterministically ([`AccState`]): a safety part
+//!   stepped by af, the one-shot remainder, and one pending-copies tracker per G(co-safety)
+//!   obligation, visited round-robin so that a single Büchi mark (on edges) suffices.
+//! - A **portfolio** bypasses the guess where no nondeterminism is needed: safety and co-safety
+//!   formulae are their initial component, and conjunctions of safety, co-safety and
+//!   G(co-safety) formulae (which covers ∧ GF and G(a → F b)) start directly in the
+//!   accepting component ([`Translator::direct_start`]).
+//!
+//! The module owns the construction, from an NNF formula to the raw automaton ([`Raw`]) that
+//! [`crate::automaton`] cleans up. Its files follow the construction's parts:
+//! - `initial.rs`: the initial component (unfolding, the after-function, one-shot obligations);
+//! - `jumps.rs`: G-set guesses, the μ-substitution and the ε-jumps they yield;
+//! - `accepting.rs`: the accepting component's breakpoint states and their successors;
+//! - `portfolio.rs`: direct starts in the accepting component, with no guess;
+//! - this file: the shared types, the translator's variable table and [`Translator::build`],
+//!   which explores the parts in that order.
+
+mod accepting;
+mod initial;
+mod jumps;
+mod portfolio;
+
+use std::collections::VecDeque;
+
+use rustc_hash::{FxHashMap, FxHashSet};
+
+use crate::bdd::{Bdd, MEMO_BYTES, Node, TRUE};
+use crate::budget::Meter;
+use crate::formula::{Arena, F, Node as N};
+
+pub use accepting::AccState;
+pub use jumps::Guess;
+
+/// Estimated bytes one interned formula keeps (node, info, index entry).
+const FORMULA_BYTES: usize = 96;
+/// Estimated bytes one raw edge keeps, with vector slack.
+const EDGE_BYTES: usize = 2 * size_of::<RawEdge>();
+
+/// Estimated bytes one raw state keeps: its key twice (state list and index), its
+/// per-state vectors and an index slot.
+fn state_bytes(key: &StateKey) -> usize {
+    let pend = match key {
+        StateKey::Initial(_) => 0,
+        StateKey::Accepting(st) => st.pend.len() * size_of::<Node>(),
+    };
+    2 * (size_of::<StateKey>() + pend)
+        + 2 * size_of::<Vec<usize>>()
+        + 4 * size_of::<usize>()
+        + MEMO_BYTES
+}
+
+/// Bounds that keep one translation from running away on adversarial input.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    /// Most automaton states before the translation gives up.
+    pub max_states: usize,
+    /// Most G-sets tried per initial-component state.
+    pub max_guesses: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_states: 20_000,
+            max_guesses: 1 << 14,
+        }
+    }
+}
+
+/// Why a translation did not produce an automaton.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum TranslateError {
+    #[error("the automaton exceeds {0} states")]
+    TooManyStates(usize),
+    #[error("a state needs more than {0} G-set guesses")]
+    TooManyGuesses(usize),
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum StateKey {
+    /// An af-state of the initial component: the unfolded formula as a BDD.
+    Initial(Node),
+    Accepting(AccState),
+}
+
+/// One letter-edge of the raw automaton. `label` is a BDD over the atoms.
+#[derive(Clone, Copy, Debug)]
+pub struct RawEdge {
+    pub label: Node,
+    pub to: usize,
+    pub accepting: bool,
+}
+
+/// The automaton as constructed, before dead-state removal and renumbering.
+pub struct Raw {
+    pub states: Vec<StateKey>,
+    pub edges: Vec<Vec<RawEdge>>,
+    pub epsilon: Vec<Vec<usize>>,
+    pub initial: usize,
+    /// Display formula of each initial-component state, where known.
+    pub origin: Vec<Option<F>>,
+    /// For initial-component states: a residual (next-step obligations) that leads there.
+    pub residual: Vec<Option<Node>>,
+    /// Whether the portfolio built the automaton without any guess.
+    pub deterministic_by_construction: bool,
+}
+
+/// The translation context: formula arena, BDD manager and the variable table linking them.
+pub struct Translator {
+    pub arena: Arena,
+    pub bdd: Bdd,
+    pub n_atoms: u32,
+    /// The alphabet: assignments outside it never occur.
+    pub care: Node,
+    var_formula: Vec<F>,
+    formula_var: FxHashMap<F, u32>,
+    unfold_memo: FxHashMap<F, Node>,
+    succ_memo: FxHashMap<Node, Node>,
+    cof_memo: FxHashMap<Node, Vec<(Node, Node)>>,
+    absorbing_memo: FxHashMap<(u32, usize), bool>,
+    /// Temporal subformulae that are co-safety and have only co-safety temporal ancestors:
+    /// obligations that are created once and never regenerated.
+    one_shot: FxHashSet<F>,
+    pub guesses: Vec<Guess>,
+    guess_index: FxHashMap<Guess, u32>,
+    limits: Limits,
+}
+
+impl Translator {
+    /// A translator for formulae over `arena.atoms` (all atoms must be registered already).
+    pub fn new(arena: Arena, limits: Limits) -> Self {
+        let n_atoms = arena.atoms.len() as u32;
+        let mut bdd = Bdd::new();
+        // Create the atom variables first so they sit at the top of the order.
+        for v in 0..n_atoms {
+            bdd.var(v);
+        }
+        Translator {
+            arena,
+            bdd,
+            n_atoms,
+            care: TRUE,
+            var_formula: Vec::new(),
+            formula_var: FxHashMap::default(),
+            unfold_memo: FxHashMap::default(),
+            succ_memo: FxHashMap::default(),
+            cof_memo: FxHashMap::default(),
+            absorbing_memo: FxHashMap::default(),
+            one_shot: FxHashSet::default(),
+            guesses: Vec::new(),
+            guess_index: FxHashMap::default(),
+            limits,
+        }
+    }
+
+    /// Charges the formulae interned since the arena held `before` of them.
+    fn charge_formulas(&self, before: usize) {
+        let grown = self.arena.len().saturating_sub(before);
+        self.bdd.meter().charge(grown * FORMULA_BYTES);
+    }
+
+    /// The BDD variable standing for temporal formula `f` (created on first use).
+    fn var(&mut self, f: F) -> Node {
+        let v = match self.formula_var.get(&f) {
+            Some(&v) => v,
+            None => {
+                let v = self.n_atoms + self.var_formula.len() as u32;
+                self.var_formula.push(f);
+                self.formula_var.insert(f, v);
+                v
+            }
+        };
+        self.bdd.var(v)
+    }
+
+    /// The formula of temporal variable `v`.
+    pub fn formula_of_var(&self, v: u32) -> Option<F> {
+        v.checked_sub(self.n_atoms)
+            .and_then(|i| self.var_formula.get(i as usize).copied())
+    }
+
+    /// What temporal variable `v` requires of the *next* position: `ψ` for `X ψ`, the formula
+    /// itself for `F G U W R M` (whose unfolding leaves them as next-step obligations).
+    pub fn next_formula(&self, v: u32) -> Option<F> {
+        let f = self.formula_of_var(v)?;
+        Some(match self.arena.node(f) {
+            N::X(a) => *a,
+            _ => f,
+        })
+    }
+
+    /// Builds the raw automaton for NNF formula `phi`.
+    pub fn build(&mut self, phi: F) -> Result<Raw, TranslateError> {
+        self.compute_one_shot(phi);
+        let info = self.arena.info(phi);
+        let mut raw = Raw {
+            states: Vec::new(),
+            edges: Vec::new(),
+            epsilon: Vec::new(),
+            initial: 0,
+            origin: Vec::new(),
+            residual: Vec::new(),
+            deterministic_by_construction: false,
+        };
+        let mut index: FxHashMap<StateKey, usize> = FxHashMap::default();
+        let mut queue: VecDeque<usize> = VecDeque::new();
+        let max_states = self.limits.max_states;
+        let add = |meter: &Meter,
+                   raw: &mut Raw,
+                   index: &mut FxHashMap<StateKey, usize>,
+                   queue: &mut VecDeque<usize>,
+                   key: StateKey,
+                   origin: Option<F>|
+         -> Result<usize, TranslateError> {
+            if let Some(&i) = index.get(&key) {
+                return Ok(i);
+            }
+            if raw.states.len() >= max_states {
+                return Err(TranslateError::TooManyStates(max_states));
+            }
+            meter.charge(state_bytes(&key));
+            let i = raw.states.len();
+            raw.states.push(key.clone());
+            raw.edges.push(Vec::new());
+            raw.epsilon.push(Vec::new());
+            raw.origin.push(origin);
+            raw.residual.push(None);
+            index.insert(key, i);
+            queue.push_back(i);
+            Ok(i)
+        };
+
+        let direct = if info.safety || info.cosafety {
+            None
+        } else {
+            self.direct_start(phi)
+        };
+        if let Some(start) = direct {
+            raw.deterministic_by_construction = true;
+            raw.initial = add(
+                self.bdd.meter(),
+                &mut raw,
+                &mut index,
+                &mut queue,
+                StateKey::Accepting(start),
+                Some(phi),
+            )?;
+        } else {
+            let q0 = self.unfold(phi);
+            raw.deterministic_by_construction = info.safety || info.cosafety;
+            raw.initial = add(
+                self.bdd.meter(),
+                &mut raw,
+                &mut index,
+                &mut queue,
+                StateKey::Initial(q0),
+                Some(phi),
+            )?;
+        }
+
+        // Explore the initial component first: jumps need its SCCs. `unblocked[i]`: state i
+        // is entered through some residual that owes no one-shot obligation.
+        let mut initial_ids = Vec::new();
+        let mut unblocked: FxHashSet<usize> = FxHashSet::default();
+        let phi_next = self.next_bdd(phi);
+        if !self.owes_one_shot(phi_next) {
+            unblocked.insert(raw.initial);
+        }
+        while let Some(i) = queue.pop_front() {
+            let StateKey::Initial(q) = raw.states[i].clone() else {
+                // Accepting states (direct start) are explored below.
+                queue.push_front(i);
+                break;
+            };
+            initial_ids.push(i);
+            for (succ, label, free, residual) in self.af_successors(q) {
+                let safe = self.is_safety_state(succ);
+                let origin = None;
+                let j = add(
+                    self.bdd.meter(),
+                    &mut raw,
+                    &mut index,
+                    &mut queue,
+                    StateKey::Initial(succ),
+                    origin,
+                )?;
+                if raw.residual[j].is_none() {
+                    raw.residual[j] = Some(residual);
+                }
+                if free {
+                    unblocked.insert(j);
+                }
+                self.bdd.meter().charge(EDGE_BYTES);
+                raw.edges[i].push(RawEdge {
+                    label,
+                    to: j,
+                    accepting: safe,
+                });
+            }
+        }
+
+        if !raw.deterministic_by_construction {
+            let cyclic = cyclic_states(&raw, &initial_ids);
+            for &i in &initial_ids {
+                let StateKey::Initial(q) = raw.states[i].clone() else {
+                    continue;
+                };
+                if !cyclic.contains(&i) || !unblocked.contains(&i) || self.is_safety_state(q) {
+                    continue;
+                }
+                for t in self.jumps(q)? {
+                    let j = add(
+                        self.bdd.meter(),
+                        &mut raw,
+                        &mut index,
+                        &mut queue,
+                        StateKey::Accepting(t),
+                        None,
+                    )?;
+                    if !raw.epsilon[i].contains(&j) {
+                        self.bdd.meter().charge(2 * size_of::<usize>());
+                        raw.epsilon[i].push(j);
+                    }
+                }
+            }
+        }
+
+        while let Some(i) = queue.pop_front() {
+            let StateKey::Accepting(st) = raw.states[i].clone() else {
+                continue;
+            };
+            for (label, next, acc) in self.acc_successors(&st) {
+                let j = add(
+                    self.bdd.meter(),
+                    &mut raw,
+                    &mut index,
+                    &mut queue,
+                    StateKey::Accepting(next),
+                    None,
+                )?;
+                self.bdd.meter().charge(EDGE_BYTES);
+                raw.edges[i].push(RawEdge {
+                    label,
+                    to: j,
+                    accepting: acc,
+                });
+            }
+        }
+        Ok(raw)
+    }
+}
+
+/// States of `ids` that lie on a cycle of the letter-edge graph restricted to `ids`.
+fn cyclic_states(raw: &Raw, ids: &[usize]) -> FxHashSet<usize> {
+    let set: FxHashSet<usize> = ids.iter().copied().collect();
+    let succ = |i: usize| -> Vec<usize> {
+        raw.edges[i]
+            .iter()
+            .map(|e| e.to)
+            .filter(|t| set.contains(t))
+            .collect()
+    };
+    let comps = crate::graph::tarjan(ids, succ);
+    let mut out = FxHashSet::default();
+    for comp in comps {
+        if comp.len() > 1 || raw.edges[comp[0]].iter().any(|e| e.to == comp[0]) {
+            out.extend(comp);
+        }
+    }
+    out
+}
