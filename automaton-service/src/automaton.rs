@@ -642,7 +642,7 @@ fn describe(tr: &mut Translator, raw: &Raw, i: usize) -> (Component, String) {
                 .iter()
                 .map(|&f| tr.arena.display(f).to_string())
                 .collect();
-            let (safety, cur, idx) = (st.safety, st.cur, st.idx);
+            let (safety, current, index) = (st.safety, st.current, st.index);
             let mut parts = Vec::new();
             if !y.is_empty() {
                 parts.push(format!("guess {{{}}}", y.join(", ")));
@@ -650,16 +650,16 @@ fn describe(tr: &mut Translator, raw: &Raw, i: usize) -> (Component, String) {
             if safety != TRUE {
                 parts.push(format!("safety {}", show_unfolded(tr, safety)));
             }
-            if idx == 0 {
-                if cur != TRUE {
-                    parts.push(format!("remainder {}", show_unfolded(tr, cur)));
+            if index == 0 {
+                if current != TRUE {
+                    parts.push(format!("remainder {}", show_unfolded(tr, current)));
                 }
             } else {
                 parts.push(format!(
-                    "round {idx}/{}: G({}) pending {}",
+                    "round {index}/{}: G({}) pending {}",
                     live.len(),
-                    live[(idx - 1) as usize],
-                    show_unfolded(tr, cur)
+                    live[(index - 1) as usize],
+                    show_unfolded(tr, current)
                 ));
             }
             if parts.is_empty() {

@@ -5,33 +5,36 @@
 use super::Translator;
 use crate::bdd::{FALSE, MEMO_BYTES, Node, TRUE};
 
-/// A state of the accepting component: the check of one guess (SEJK16 Def. 10, EKS20 §6).
-///
-/// - `safety`: the af-state of the G(safety) obligations; `ff` rejects.
-/// - `idx`: 0 while the one-shot remainder is pending, then the round-robin index `1..=k`
-///   over the G(co-safety) obligations; the edge that wraps from `k` to `1` is accepting.
-/// - `cur`: the copies of the current obligation (or the remainder) that must all be fulfilled
-///   before the index moves on.
-/// - `pend[j]`: all pending copies of obligation `j`, a fresh one added at every step.
+/// A breakpoint state of the accepting component: the deterministic check of one guess
+/// (SEJK16 Def. 10, EKS20 §6), the tuple `(S, C, N[1..k], i)` of the design doc's "Accepting
+/// component" (`ldba-construction.md`), in Owl's naming. Its round-robin index is the built-in
+/// degeneralisation: an edge is accepting when the index wraps around.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
-pub struct AccState {
+pub struct Breakpoint {
+    /// The guess 𝒢 being checked, an index into `Translator::guesses` ("Guessing G-sets").
     pub guess: u32,
+    /// `S`: the af-state of the G(safety) conjunction; reaching `ff` rejects the run.
     pub safety: Node,
-    pub idx: u32,
-    pub cur: Node,
-    pub pend: Box<[Node]>,
+    /// `i`: 0 while `C` is the jump's remainder, then the round-robin index `1..=k`; wraps accept.
+    pub index: u32,
+    /// `C`: the remainder while `i` is 0, then the copies of obligation `i` still to be met.
+    pub current: Node,
+    /// `N[j]`: the pending copies of the `j`-th G(co-safety) operand, `af(N[j]) ∧ ψⱼ` each step.
+    pub pending: Box<[Node]>,
 }
 
 impl Translator {
-    /// The first accepting state of a guess: normalises the remainder against the obligations.
+    /// The first breakpoint state of a guess, entered by its jump (design doc, "Guessing G-sets
+    /// and ε-jumps", step 4): `C` is the remainder `r`, or `tt` where `S ∧ L(𝒢)` implies it or
+    /// `r` stands in for an obligation's fresh copy.
     pub(super) fn start_state(
         &mut self,
         guess: u32,
         safety: Node,
         remainder: Node,
-    ) -> Option<AccState> {
+    ) -> Option<Breakpoint> {
         let fresh = self.guesses[guess as usize].fresh.clone();
-        let mut pend: Vec<Node> = fresh.clone();
+        let mut pending: Vec<Node> = fresh.clone();
         let mut r = remainder;
         let s_and_r = self.bdd.and(safety, r);
         if s_and_r == FALSE {
@@ -41,30 +44,30 @@ impl Translator {
             if self.bdd.implies(safety, r) {
                 r = TRUE;
             }
-            return Some(AccState {
+            return Some(Breakpoint {
                 guess,
                 safety,
-                idx: 0,
-                cur: r,
-                pend: Box::new([]),
+                index: 0,
+                current: r,
+                pending: Box::new([]),
             });
         }
-        let all_pend = self.bdd.and_all(pend.iter().copied());
-        let context = self.bdd.and(safety, all_pend);
+        let all_pending = self.bdd.and_all(pending.iter().copied());
+        let context = self.bdd.and(safety, all_pending);
         if self.bdd.implies(context, r) {
             r = TRUE;
-        } else if let Some(j) = (0..pend.len()).find(|&j| self.bdd.implies(r, pend[j])) {
+        } else if let Some(j) = (0..pending.len()).find(|&j| self.bdd.implies(r, pending[j])) {
             // The remainder strengthens obligation j's fresh copy: track it as that copy.
-            pend[j] = r;
+            pending[j] = r;
             r = TRUE;
         }
-        let arrival: Vec<Option<Node>> = pend.iter().map(|&p| Some(p)).collect();
-        let mut st = AccState {
+        let arrival: Vec<Option<Node>> = pending.iter().map(|&p| Some(p)).collect();
+        let mut st = Breakpoint {
             guess,
             safety,
-            idx: 0,
-            cur: r,
-            pend: pend.into_boxed_slice(),
+            index: 0,
+            current: r,
+            pending: pending.into_boxed_slice(),
         };
         // Every arrival is known, so this cannot ask for a split.
         self.advance(&mut st, &arrival).ok()?;
@@ -72,42 +75,42 @@ impl Translator {
     }
 
     /// Moves the round-robin index past every obligation that is already discharged. On
-    /// arriving at obligation `j`, `cur` becomes `arrival[j]`: the copies that exist up to the
+    /// arriving at obligation `j`, `current` becomes `arrival[j]`: the copies that exist up to the
     /// current position (the fresh copy for the next position waits for the next round, so
     /// progress made by the current letter is kept). Returns whether the index wrapped around,
     /// which makes the edge accepting, or `Err(j)` if `arrival[j]` is needed but unknown.
-    fn advance(&mut self, st: &mut AccState, arrival: &[Option<Node>]) -> Result<bool, usize> {
-        let k = st.pend.len() as u32;
+    fn advance(&mut self, st: &mut Breakpoint, arrival: &[Option<Node>]) -> Result<bool, usize> {
+        let k = st.pending.len() as u32;
         if k == 0 {
-            if st.cur != TRUE && self.bdd.implies(st.safety, st.cur) {
-                st.cur = TRUE;
+            if st.current != TRUE && self.bdd.implies(st.safety, st.current) {
+                st.current = TRUE;
             }
-            return Ok(st.cur == TRUE);
+            return Ok(st.current == TRUE);
         }
-        if st.idx == 0 {
-            let all_pend = self.bdd.and_all(st.pend.iter().copied());
-            let context = self.bdd.and(st.safety, all_pend);
-            if st.cur == TRUE || self.bdd.implies(context, st.cur) {
-                st.idx = 1;
-                st.cur = arrival[0].ok_or(0usize)?;
+        if st.index == 0 {
+            let all_pending = self.bdd.and_all(st.pending.iter().copied());
+            let context = self.bdd.and(st.safety, all_pending);
+            if st.current == TRUE || self.bdd.implies(context, st.current) {
+                st.index = 1;
+                st.current = arrival[0].ok_or(0usize)?;
             } else {
                 return Ok(false);
             }
         }
         let mut wrapped = false;
         for _ in 0..k {
-            if st.cur == TRUE || self.bdd.implies(st.safety, st.cur) {
-                if st.idx == k {
+            if st.current == TRUE || self.bdd.implies(st.safety, st.current) {
+                if st.index == k {
                     wrapped = true;
-                    st.idx = 1;
+                    st.index = 1;
                 } else {
-                    st.idx += 1;
+                    st.index += 1;
                 }
                 // After a wrap the new round starts from the next position: the current
                 // letter already counted for the round that just ended.
-                let j = (st.idx - 1) as usize;
-                st.cur = if wrapped {
-                    st.pend[j]
+                let j = (st.index - 1) as usize;
+                st.current = if wrapped {
+                    st.pending[j]
                 } else {
                     arrival[j].ok_or(j)?
                 };
@@ -138,40 +141,41 @@ impl Translator {
         a
     }
 
-    /// The successors of an accepting state by letter class: `(label, successor, accepting)`.
-    pub fn acc_successors(&mut self, st: &AccState) -> Vec<(Node, AccState, bool)> {
+    /// The successors of a breakpoint state by letter class: `(label, successor, accepting)`.
+    pub fn acc_successors(&mut self, st: &Breakpoint) -> Vec<(Node, Breakpoint, bool)> {
         let fresh = self.guesses[st.guess as usize].fresh.clone();
         let k = fresh.len();
         // Obligations that hold only the fresh copy and absorb older ones stay so whatever
         // the letter: split the letters on them only if the round-robin arrives at them.
         let lazy: Vec<bool> = (0..k)
-            .map(|j| st.pend[j] == fresh[j] && self.absorbing(st.guess, j))
+            .map(|j| st.pending[j] == fresh[j] && self.absorbing(st.guess, j))
             .collect();
         let active: Vec<usize> = (0..k).filter(|&j| !lazy[j]).collect();
-        let mut comps: Vec<Node> = vec![self.care, st.safety, st.cur];
-        comps.extend(active.iter().map(|&j| st.pend[j]));
-        // Work items: (label, safety residual, cur residual, residual of each pend if split).
+        let mut comps: Vec<Node> = vec![self.care, st.safety, st.current];
+        comps.extend(active.iter().map(|&j| st.pending[j]));
+        // Work items: (label, safety residual, current residual, residual of each pending if
+        // split).
         type Item = (Node, Node, Node, Vec<Option<Node>>);
         let mut work: Vec<Item> = Vec::new();
         for (rs, label) in self.bdd.joint_cofactors_below(&comps, self.n_atoms) {
-            let mut pend_r = vec![None; k];
+            let mut pending_r = vec![None; k];
             for (pos, &j) in active.iter().enumerate() {
-                pend_r[j] = Some(rs[3 + pos]);
+                pending_r[j] = Some(rs[3 + pos]);
             }
-            work.push((label, rs[1], rs[2], pend_r));
+            work.push((label, rs[1], rs[2], pending_r));
         }
-        let mut out: Vec<(Node, AccState, bool)> = Vec::new();
-        'item: while let Some((label, safety_r, cur_r, pend_r)) = work.pop() {
+        let mut out: Vec<(Node, Breakpoint, bool)> = Vec::new();
+        'item: while let Some((label, safety_r, current_r, pending_r)) = work.pop() {
             self.bdd.meter().tick();
             let safety = self.af_residual(safety_r);
-            let cur = self.af_residual(cur_r);
-            if safety == FALSE || cur == FALSE {
+            let current = self.af_residual(current_r);
+            if safety == FALSE || current == FALSE {
                 continue;
             }
-            let mut pend = Vec::with_capacity(k);
+            let mut pending = Vec::with_capacity(k);
             let mut arrival = Vec::with_capacity(k);
             for j in 0..k {
-                match pend_r[j] {
+                match pending_r[j] {
                     Some(r) => {
                         let s = self.af_residual(r);
                         let p = self.bdd.and(s, fresh[j]);
@@ -179,20 +183,20 @@ impl Translator {
                             continue 'item;
                         }
                         arrival.push(Some(s));
-                        pend.push(p);
+                        pending.push(p);
                     }
                     None => {
                         arrival.push(None);
-                        pend.push(fresh[j]);
+                        pending.push(fresh[j]);
                     }
                 }
             }
-            let mut next = AccState {
+            let mut next = Breakpoint {
                 guess: st.guess,
                 safety,
-                idx: st.idx,
-                cur,
-                pend: pend.into_boxed_slice(),
+                index: st.index,
+                current,
+                pending: pending.into_boxed_slice(),
             };
             match self.advance(&mut next, &arrival) {
                 Ok(acc) => {
@@ -201,20 +205,20 @@ impl Translator {
                     } else {
                         self.bdd
                             .meter()
-                            .charge(size_of::<(Node, AccState, bool)>() + k * size_of::<Node>());
+                            .charge(size_of::<(Node, Breakpoint, bool)>() + k * size_of::<Node>());
                         out.push((label, next, acc));
                     }
                 }
                 Err(j) => {
-                    for (r, l) in self.letter_classes(st.pend[j]) {
+                    for (r, l) in self.letter_classes(st.pending[j]) {
                         let part = self.bdd.and(l, label);
                         if part != FALSE {
                             self.bdd
                                 .meter()
                                 .charge(size_of::<Item>() + k * size_of::<Option<Node>>());
-                            let mut pr = pend_r.clone();
+                            let mut pr = pending_r.clone();
                             pr[j] = Some(r);
-                            work.push((part, safety_r, cur_r, pr));
+                            work.push((part, safety_r, current_r, pr));
                         }
                     }
                 }
@@ -223,12 +227,12 @@ impl Translator {
         out
     }
 
-    /// A propositional over-approximation-free encoding of an accepting state's language, for
-    /// subsumption between jumps: `safety ∧ cur ∧ ⋀ pend ∧ ⋀ G χⱼ`.
-    pub(super) fn language_of(&mut self, st: &AccState) -> Node {
+    /// A propositional over-approximation-free encoding of a breakpoint state's language, for
+    /// subsumption between jumps: `S ∧ C ∧ ⋀ N[j] ∧ ⋀ G χⱼ`.
+    pub(super) fn language_of(&mut self, st: &Breakpoint) -> Node {
         let live = self.guesses[st.guess as usize].live.clone();
-        let mut acc = self.bdd.and(st.safety, st.cur);
-        for &p in st.pend.iter() {
+        let mut acc = self.bdd.and(st.safety, st.current);
+        for &p in st.pending.iter() {
             acc = self.bdd.and(acc, p);
         }
         for c in live {

@@ -4,7 +4,7 @@
 
 use rustc_hash::{FxHashMap, FxHashSet};
 
-use super::{AccState, TranslateError, Translator};
+use super::{Breakpoint, TranslateError, Translator};
 use crate::bdd::{FALSE, MEMO_BYTES, Node};
 use crate::formula::{F, FF, Node as N, TT};
 
@@ -138,7 +138,7 @@ impl Translator {
     /// The ε-jumps from initial state `q` (SEJK16 Def. 11; EKS20 Thm. 5.5, asymmetric form):
     /// one accepting start state per useful guess `Y`, keeping only those not subsumed by
     /// another jump from `q`.
-    pub fn jumps(&mut self, q: Node) -> Result<Vec<AccState>, TranslateError> {
+    pub fn jumps(&mut self, q: Node) -> Result<Vec<Breakpoint>, TranslateError> {
         let nu = self.relevant_nu(q);
         let roots: Vec<F> = self
             .bdd
@@ -155,14 +155,14 @@ impl Translator {
             &mut FxHashSet::default(),
             &mut candidates,
         )?;
-        let mut targets: Vec<AccState> = Vec::new();
+        let mut targets: Vec<Breakpoint> = Vec::new();
         for y in candidates {
             if let Some(t) = self.jump_target(q, y)
                 && !targets.contains(&t)
             {
                 self.bdd
                     .meter()
-                    .charge(size_of::<AccState>() + t.pend.len() * size_of::<Node>());
+                    .charge(size_of::<Breakpoint>() + t.pending.len() * size_of::<Node>());
                 targets.push(t);
             }
         }
@@ -250,14 +250,14 @@ impl Translator {
     }
 
     /// The accepting state a jump with guess `y` leads to from `q`, if the guess is consistent.
-    fn jump_target(&mut self, q: Node, y: Vec<F>) -> Option<AccState> {
+    fn jump_target(&mut self, q: Node, y: Vec<F>) -> Option<Breakpoint> {
         let before = self.arena.len();
         let target = self.jump_target_uncharged(q, y);
         self.charge_formulas(before);
         target
     }
 
-    fn jump_target_uncharged(&mut self, q: Node, y: Vec<F>) -> Option<AccState> {
+    fn jump_target_uncharged(&mut self, q: Node, y: Vec<F>) -> Option<Breakpoint> {
         let yset: FxHashSet<F> = y.iter().copied().collect();
         let mut memo = FxHashMap::default();
         let mut obligations = Vec::new();

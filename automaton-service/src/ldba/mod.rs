@@ -11,7 +11,7 @@
 //!   ([`Translator::jumps`]): EKS20 Lemma 5.3 and the asymmetric variant of its Theorem 5.5.
 //!   After the guess the remainder `q[Y]μ` is co-safety and each `ψ ∈ Y` becomes an obligation
 //!   `G(obl(ψ)[Y]μ)` of G(safety) or G(co-safety) type.
-//! - The **accepting component** checks a guess deterministically ([`AccState`]): a safety part
+//! - The **accepting component** checks a guess deterministically ([`Breakpoint`]): a safety part
 //!   stepped by af, the one-shot remainder, and one pending-copies tracker per G(co-safety)
 //!   obligation, visited round-robin so that a single Büchi mark (on edges) suffices.
 //! - A **portfolio** bypasses the guess where no nondeterminism is needed: safety and co-safety
@@ -41,7 +41,7 @@ use crate::bdd::{Bdd, MEMO_BYTES, Node, TRUE};
 use crate::budget::Meter;
 use crate::formula::{Arena, F, Node as N};
 
-pub use accepting::AccState;
+pub use accepting::Breakpoint;
 pub use jumps::Guess;
 
 /// Estimated bytes one interned formula keeps (node, info, index entry).
@@ -52,11 +52,11 @@ const EDGE_BYTES: usize = 2 * size_of::<RawEdge>();
 /// Estimated bytes one raw state keeps: its key twice (state list and index), its
 /// per-state vectors and an index slot.
 fn state_bytes(key: &StateKey) -> usize {
-    let pend = match key {
+    let pending = match key {
         StateKey::Initial(_) => 0,
-        StateKey::Accepting(st) => st.pend.len() * size_of::<Node>(),
+        StateKey::Accepting(st) => st.pending.len() * size_of::<Node>(),
     };
-    2 * (size_of::<StateKey>() + pend)
+    2 * (size_of::<StateKey>() + pending)
         + 2 * size_of::<Vec<usize>>()
         + 4 * size_of::<usize>()
         + MEMO_BYTES
@@ -93,7 +93,8 @@ pub enum TranslateError {
 pub enum StateKey {
     /// An af-state of the initial component: the unfolded formula as a BDD.
     Initial(Node),
-    Accepting(AccState),
+    /// A breakpoint state of the accepting component.
+    Accepting(Breakpoint),
 }
 
 /// One letter-edge of the raw automaton. `label` is a BDD over the atoms.

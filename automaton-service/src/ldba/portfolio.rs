@@ -2,7 +2,7 @@
 //! ε"): conjunctions of safety, co-safety and G(co-safety) formulae start directly in the
 //! accepting component, so their automaton needs no guess.
 
-use super::{AccState, Translator};
+use super::{Breakpoint, Translator};
 use crate::formula::{F, Node as N};
 
 impl Translator {
@@ -20,14 +20,14 @@ impl Translator {
 
     /// For a conjunction of safety, co-safety and G(co-safety) formulae, the accepting state
     /// that checks it from the first position: a deterministic automaton with no guess.
-    pub fn direct_start(&mut self, phi: F) -> Option<AccState> {
+    pub fn direct_start(&mut self, phi: F) -> Option<Breakpoint> {
         let before = self.arena.len();
         let start = self.direct_start_uncharged(phi);
         self.charge_formulas(before);
         start
     }
 
-    fn direct_start_uncharged(&mut self, phi: F) -> Option<AccState> {
+    fn direct_start_uncharged(&mut self, phi: F) -> Option<Breakpoint> {
         let conjuncts: Vec<F> = match self.arena.node(phi) {
             N::And(xs) => xs.to_vec(),
             _ => vec![phi],
