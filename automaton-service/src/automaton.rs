@@ -308,13 +308,63 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
     .map_err(Error::Budget)?
 }
 
-/// Dead-state removal, sink, bisimulation quotient, numbering and labelling.
+/// Dead-state removal, sink, bisimulation quotient, numbering and labelling: the passes below,
+/// in order.
 fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba {
-    let n = raw.states.len();
     let live = live_states(&raw);
-    let care = tr.care;
+    let graph = live_graph(tr, &raw, &live);
+    let blocks = bisimulation_blocks(tr, &graph);
+    let numbering = number_blocks(&raw, &live, &graph, &blocks);
+    let (mut states, formulas) = explicit_states(tr, &raw, &graph, &blocks, &numbering);
+    let (comps, accepting_comps) = mark_sccs(&mut states);
+    let finite = is_finite_specification(&states, &comps, &accepting_comps);
 
-    // Letter edges among live states (merged by target and mark), plus the sink's share.
+    // The operation caches only saved time during the construction: drop them, and the
+    // translation's meter, before the automaton outlives it.
+    let care = tr.care;
+    let mut bdd = std::mem::take(&mut tr.bdd);
+    let construction_bytes = bdd.set_meter(Meter::default()).used();
+    bdd.clear_caches();
+    Ldba {
+        formula: text.to_string(),
+        atoms: tr.arena.atoms.clone(),
+        initial: if live[raw.initial] {
+            0
+        } else {
+            numbering.sink.unwrap_or(0)
+        },
+        states,
+        sink: numbering.sink,
+        finite,
+        constraints: options.constraints.clone(),
+        deterministic: raw.deterministic_by_construction
+            || raw.epsilon.iter().all(|e| e.is_empty()),
+        bdd,
+        care,
+        formulas,
+        construction_bytes,
+    }
+}
+
+/// The block standing for the rejecting sink in the bisimulation quotient.
+const SINK: usize = usize::MAX;
+
+/// The raw automaton restricted to its live states, indexed by raw state.
+struct LiveGraph {
+    /// The live states, in raw order.
+    ids: Vec<usize>,
+    /// Letter-edges among live states, merged by target and mark: `(target, mark, label)`.
+    edges: Vec<Vec<(usize, bool, Node)>>,
+    /// The assignments that lead each live state into the sink.
+    sink_label: Vec<Node>,
+    /// ε-jumps among live states.
+    epsilon: Vec<Vec<usize>>,
+}
+
+/// Pass 2, dead-state removal: the edges and ε-jumps among live states, and the sink's share.
+fn live_graph(tr: &mut Translator, raw: &Raw, live: &[bool]) -> LiveGraph {
+    let n = raw.states.len();
+    let care = tr.care;
     let mut edges: Vec<Vec<(usize, bool, Node)>> = vec![Vec::new(); n];
     let mut sink_label: Vec<Node> = vec![FALSE; n];
     for i in 0..n {
@@ -351,12 +401,27 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
             }
         })
         .collect();
+    LiveGraph {
+        ids: (0..n).filter(|&i| live[i]).collect(),
+        edges,
+        sink_label,
+        epsilon,
+    }
+}
 
-    // Bisimulation quotient over live states; block `SINK` stands for the sink.
-    const SINK: usize = usize::MAX;
-    let live_ids: Vec<usize> = (0..n).filter(|&i| live[i]).collect();
+/// The partition of the live states into bisimulation classes.
+struct Blocks {
+    /// The block of each raw state ([`SINK`] for dead ones).
+    block: Vec<usize>,
+    /// How many blocks there are.
+    count: usize,
+}
+
+/// Pass 3, bisimulation quotient: splits the live states by signature until no block splits.
+fn bisimulation_blocks(tr: &mut Translator, graph: &LiveGraph) -> Blocks {
+    let n = graph.edges.len();
     let mut block: Vec<usize> = vec![SINK; n];
-    for &i in &live_ids {
+    for &i in &graph.ids {
         block[i] = 0;
     }
     let mut nblocks = 1;
@@ -365,10 +430,10 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
     loop {
         let mut sigs: FxHashMap<Signature, usize> = FxHashMap::default();
         let mut next = vec![SINK; n];
-        for &i in &live_ids {
+        for &i in &graph.ids {
             tr.bdd.meter().tick();
             let mut sig: Vec<(usize, bool, Node)> = Vec::new();
-            for &(t, a, l) in &edges[i] {
+            for &(t, a, l) in &graph.edges[i] {
                 let b = block[t];
                 if let Some(slot) = sig.iter_mut().find(|(bb, aa, _)| *bb == b && *aa == a) {
                     slot.2 = tr.bdd.or(slot.2, l);
@@ -376,11 +441,11 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
                     sig.push((b, a, l));
                 }
             }
-            if sink_label[i] != FALSE {
-                sig.push((SINK, false, sink_label[i]));
+            if graph.sink_label[i] != FALSE {
+                sig.push((SINK, false, graph.sink_label[i]));
             }
             sig.sort_unstable();
-            let mut eps: Vec<usize> = epsilon[i].iter().map(|&t| block[t]).collect();
+            let mut eps: Vec<usize> = graph.epsilon[i].iter().map(|&t| block[t]).collect();
             eps.sort_unstable();
             eps.dedup();
             // Keep the old block in the signature so blocks only ever split.
@@ -395,16 +460,35 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
         }
         nblocks = count;
     }
+    Blocks {
+        block,
+        count: nblocks,
+    }
+}
 
-    // Number blocks breadth-first from the initial state; the sink goes last.
-    let mut rep: Vec<usize> = vec![usize::MAX; nblocks];
-    for &i in &live_ids {
+/// The state numbers the blocks get.
+struct Numbering {
+    /// A live raw state of each block, whose edges stand for the block's.
+    rep: Vec<usize>,
+    /// The blocks reachable from the initial state, in state-number order.
+    order: Vec<usize>,
+    /// The state number of each block (`usize::MAX` where unreachable).
+    id_of_block: Vec<usize>,
+    /// The sink's number, numbered last, if any assignment leads there.
+    sink: Option<usize>,
+}
+
+/// Pass 4, numbering: the blocks breadth-first from the initial state, the sink last.
+fn number_blocks(raw: &Raw, live: &[bool], graph: &LiveGraph, blocks: &Blocks) -> Numbering {
+    let block = &blocks.block;
+    let mut rep: Vec<usize> = vec![usize::MAX; blocks.count];
+    for &i in &graph.ids {
         if rep[block[i]] == usize::MAX {
             rep[block[i]] = i;
         }
     }
     let mut order: Vec<usize> = Vec::new();
-    let mut id_of_block: Vec<usize> = vec![usize::MAX; nblocks];
+    let mut id_of_block: Vec<usize> = vec![usize::MAX; blocks.count];
     let mut queue = VecDeque::new();
     if live[raw.initial] {
         let b = block[raw.initial];
@@ -412,11 +496,14 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
         order.push(b);
         queue.push_back(b);
     }
+    // ε-targets first, then letter-targets in label order.
     while let Some(b) = queue.pop_front() {
         let r = rep[b];
-        let mut succ: Vec<usize> = epsilon[r].iter().map(|&t| block[t]).collect();
-        let mut letter: Vec<(usize, Node)> =
-            edges[r].iter().map(|&(t, _, l)| (block[t], l)).collect();
+        let mut succ: Vec<usize> = graph.epsilon[r].iter().map(|&t| block[t]).collect();
+        let mut letter: Vec<(usize, Node)> = graph.edges[r]
+            .iter()
+            .map(|&(t, _, l)| (block[t], l))
+            .collect();
         letter.sort_by_key(|&(t, l)| (l, t));
         succ.extend(letter.into_iter().map(|(t, _)| t));
         for nb in succ {
@@ -427,16 +514,33 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
             }
         }
     }
-    let needs_sink = !live[raw.initial] || order.iter().any(|&b| sink_label[rep[b]] != FALSE);
+    let needs_sink = !live[raw.initial] || order.iter().any(|&b| graph.sink_label[rep[b]] != FALSE);
     let sink = needs_sink.then_some(order.len());
-    let total = order.len() + usize::from(needs_sink);
+    Numbering {
+        rep,
+        order,
+        id_of_block,
+        sink,
+    }
+}
 
+/// Pass 5, labelling: the explicit states, edges merged by target and mark, with small labels.
+fn explicit_states(
+    tr: &mut Translator,
+    raw: &Raw,
+    graph: &LiveGraph,
+    blocks: &Blocks,
+    numbering: &Numbering,
+) -> (Vec<State>, FxHashMap<Node, BoolFormula>) {
+    let care = tr.care;
+    let (block, id_of_block, sink) = (&blocks.block, &numbering.id_of_block, numbering.sink);
+    let total = numbering.order.len() + usize::from(sink.is_some());
     let mut states: Vec<State> = Vec::with_capacity(total);
     let mut formulas: FxHashMap<Node, BoolFormula> = FxHashMap::default();
-    for &b in &order {
-        let r = rep[b];
+    for &b in &numbering.order {
+        let r = numbering.rep[b];
         let mut merged: Vec<(usize, bool, Node)> = Vec::new();
-        for &(t, a, l) in &edges[r] {
+        for &(t, a, l) in &graph.edges[r] {
             let id = id_of_block[block[t]];
             if let Some(slot) = merged.iter_mut().find(|(tt, aa, _)| *tt == id && *aa == a) {
                 slot.2 = tr.bdd.or(slot.2, l);
@@ -445,9 +549,9 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
             }
         }
         if let Some(s) = sink
-            && sink_label[r] != FALSE
+            && graph.sink_label[r] != FALSE
         {
-            merged.push((s, false, sink_label[r]));
+            merged.push((s, false, graph.sink_label[r]));
         }
         merged.sort_by_key(|&(t, a, _)| (t, a));
         let state_edges: Vec<Edge> = merged
@@ -462,10 +566,13 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
                 accepting,
             })
             .collect();
-        let mut eps: Vec<usize> = epsilon[r].iter().map(|&t| id_of_block[block[t]]).collect();
+        let mut eps: Vec<usize> = graph.epsilon[r]
+            .iter()
+            .map(|&t| id_of_block[block[t]])
+            .collect();
         eps.sort_unstable();
         eps.dedup();
-        let (component, description) = describe(tr, &raw, r);
+        let (component, description) = describe(tr, raw, r);
         tr.bdd.meter().charge(
             size_of::<State>()
                 + description.len()
@@ -496,8 +603,11 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
             accepting_scc: false,
         });
     }
+    (states, formulas)
+}
 
-    // SCCs of the final automaton and the finite-specification test.
+/// Pass 6, SCC facts: each state's SCC and acceptance; returns the SCCs and the accepting ones.
+fn mark_sccs(states: &mut [State]) -> (Vec<Vec<usize>>, Vec<usize>) {
     let ids: Vec<usize> = (0..states.len()).collect();
     let comps = tarjan(&ids, |v| {
         let s = &states[v];
@@ -529,17 +639,26 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
     // marked its first edge, which would have ended the episode before `!a` was read).
     let accepting_scc: Vec<bool> = states.iter().map(|s| s.accepting_scc).collect();
     let scc_of: Vec<usize> = states.iter().map(|s| s.scc).collect();
-    for s in &mut states {
+    for s in states.iter_mut() {
         for e in &mut s.edges {
             if scc_of[e.to] != s.scc && !accepting_scc[e.to] {
                 e.accepting = false;
             }
         }
     }
+    (comps, accepting_comps)
+}
+
+/// Pass 7, the finite-specification test (see [`Ldba::finite`]).
+fn is_finite_specification(
+    states: &[State],
+    comps: &[Vec<usize>],
+    accepting_comps: &[usize],
+) -> bool {
     // DeepLTL's test (one accepting SCC, a single bottom state) plus: every edge of that state
     // accepts. Without it `G F a`, one state with an accepting and a rejecting self-loop,
     // would count as finite and its episodes would end at the first visit.
-    let finite = accepting_comps.len() == 1 && {
+    accepting_comps.len() == 1 && {
         let comp = &comps[accepting_comps[0]];
         comp.len() == 1
             && states[comp[0]].epsilon.is_empty()
@@ -547,31 +666,6 @@ fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba 
                 .edges
                 .iter()
                 .all(|e| e.to == comp[0] && e.accepting)
-    };
-
-    // The operation caches only saved time during the construction: drop them, and the
-    // translation's meter, before the automaton outlives it.
-    let mut bdd = std::mem::take(&mut tr.bdd);
-    let construction_bytes = bdd.set_meter(Meter::default()).used();
-    bdd.clear_caches();
-    Ldba {
-        formula: text.to_string(),
-        atoms: tr.arena.atoms.clone(),
-        initial: if live[raw.initial] {
-            0
-        } else {
-            sink.unwrap_or(0)
-        },
-        states,
-        sink,
-        finite,
-        constraints: options.constraints.clone(),
-        deterministic: raw.deterministic_by_construction
-            || raw.epsilon.iter().all(|e| e.is_empty()),
-        bdd,
-        care,
-        formulas,
-        construction_bytes,
     }
 }
 
@@ -582,7 +676,7 @@ fn state_edges_bytes(edges: &[Edge]) -> usize {
         .sum()
 }
 
-/// States from which an accepting cycle is reachable (letters and ε).
+/// Pass 1, liveness: the states from which an accepting cycle is reachable (letters and ε).
 fn live_states(raw: &Raw) -> Vec<bool> {
     let n = raw.states.len();
     let ids: Vec<usize> = (0..n).collect();
