@@ -20,11 +20,22 @@ pub const NODE_BYTES: usize = 64;
 /// Estimated bytes one operation-cache or memo entry keeps (a 16-byte slot, with slack).
 pub const MEMO_BYTES: usize = 40;
 
-/// A node of the shared diagram. [`FALSE`] and [`TRUE`] are the terminals.
-pub type Node = u32;
+/// A node of the shared diagram: its slot in the manager. [`FALSE`] and [`TRUE`] are the
+/// terminals, and nodes compare in creation order. A type of its own, so that nodes, variable
+/// numbers and formulae ([`crate::formula::FormulaId`]) cannot be mixed up.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub struct Node(u32);
 
-pub const FALSE: Node = 0;
-pub const TRUE: Node = 1;
+impl Node {
+    /// The node's slot in its manager's node table.
+    #[inline]
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+pub const FALSE: Node = Node(0);
+pub const TRUE: Node = Node(1);
 
 const TERMINAL_VAR: u32 = u32::MAX;
 
@@ -129,20 +140,20 @@ impl Bdd {
 
     /// The top variable of `f`, or `None` for a terminal.
     pub fn top(&self, f: Node) -> Option<u32> {
-        let v = self.nodes[f as usize].var;
+        let v = self.nodes[f.index()].var;
         (v != TERMINAL_VAR).then_some(v)
     }
 
     fn var_of(&self, f: Node) -> u32 {
-        self.nodes[f as usize].var
+        self.nodes[f.index()].var
     }
 
     pub fn low(&self, f: Node) -> Node {
-        self.nodes[f as usize].lo
+        self.nodes[f.index()].lo
     }
 
     pub fn high(&self, f: Node) -> Node {
-        self.nodes[f as usize].hi
+        self.nodes[f.index()].hi
     }
 
     fn mk(&mut self, var: u32, lo: Node, hi: Node) -> Node {
@@ -153,7 +164,7 @@ impl Bdd {
             return n;
         }
         self.meter.charge(NODE_BYTES);
-        let n = self.nodes.len() as Node;
+        let n = Node(self.nodes.len() as u32);
         self.nodes.push(Entry { var, lo, hi });
         self.unique.insert((var, lo, hi), n);
         n
@@ -174,7 +185,7 @@ impl Bdd {
     }
 
     fn cofactor(&self, f: Node, v: u32) -> (Node, Node) {
-        let e = self.nodes[f as usize];
+        let e = self.nodes[f.index()];
         if e.var == v { (e.lo, e.hi) } else { (f, f) }
     }
 
@@ -217,7 +228,7 @@ impl Bdd {
         if let Some(&r) = self.not_cache.get(&f) {
             return r;
         }
-        let e = self.nodes[f as usize];
+        let e = self.nodes[f.index()];
         let lo = self.not(e.lo);
         let hi = self.not(e.hi);
         let r = self.mk(e.var, lo, hi);
@@ -314,7 +325,7 @@ impl Bdd {
         if let Some(&r) = memo.get(&f) {
             return r;
         }
-        let e = self.nodes[f as usize];
+        let e = self.nodes[f.index()];
         let lo = self.compose_rec(e.lo, map, memo);
         let hi = self.compose_rec(e.hi, map, memo);
         let g = match map(self, e.var) {
@@ -347,7 +358,7 @@ impl Bdd {
         if let Some(&r) = memo.get(&f) {
             return r;
         }
-        let e = self.nodes[f as usize];
+        let e = self.nodes[f.index()];
         let lo = self.exists_rec(e.lo, quantify, memo);
         let hi = self.exists_rec(e.hi, quantify, memo);
         let r = if quantify(e.var) {
@@ -363,7 +374,7 @@ impl Bdd {
     /// Value of `f` under an assignment of its variables.
     pub fn eval(&self, mut f: Node, value: impl Fn(u32) -> bool) -> bool {
         while f > TRUE {
-            let e = self.nodes[f as usize];
+            let e = self.nodes[f.index()];
             f = if value(e.var) { e.hi } else { e.lo };
         }
         f == TRUE
@@ -379,7 +390,7 @@ impl Bdd {
                 continue;
             }
             self.meter.tick();
-            let e = self.nodes[n as usize];
+            let e = self.nodes[n.index()];
             vars.insert(e.var);
             stack.push(e.lo);
             stack.push(e.hi);
@@ -409,7 +420,7 @@ impl Bdd {
         bound: u32,
         memo: &mut FxHashMap<Node, Vec<(Node, Node)>>,
     ) -> Vec<(Node, Node)> {
-        let e = self.nodes[f as usize];
+        let e = self.nodes[f.index()];
         if e.var == TERMINAL_VAR || e.var >= bound {
             return vec![(f, TRUE)];
         }
@@ -579,7 +590,7 @@ impl Bdd {
         }
         let mut cube = Vec::new();
         while f > TRUE {
-            let e = self.nodes[f as usize];
+            let e = self.nodes[f.index()];
             if e.lo != FALSE {
                 cube.push((e.var, false));
                 f = e.lo;
@@ -622,7 +633,7 @@ impl Bdd {
         if let Some(&c) = memo.get(&f) {
             return c;
         }
-        let e = self.nodes[f as usize];
+        let e = self.nodes[f.index()];
         let lo = self.sat_count_rec(e.lo, nvars, memo)
             * 2f64.powi((self.level(e.lo, nvars) - e.var - 1) as i32);
         let hi = self.sat_count_rec(e.hi, nvars, memo)

@@ -1,7 +1,7 @@
 //! Hash-consed LTL formulae in negation normal form (NNF), the input language of the translation.
 //!
 //! NNF: `tt ff a ¬a ∧ ∨ X F G U W R M`, negation on atoms only (SEJK16 §2, EKS20 §2). Every
-//! formula is interned once, so a formula is a [`F`] index and equal formulae are equal
+//! formula is interned once, so a formula is a [`FormulaId`] and equal formulae are equal
 //! indices. Constructors apply the usual local simplifications (`F F φ = F φ`, `φ U ff = ff`, …),
 //! and `X` distributes over `∧` and `∨`, so each state has one spelling.
 
@@ -10,8 +10,18 @@ use std::fmt;
 use proto::{Ltl, Proposition};
 use rustc_hash::FxHashMap;
 
-/// An interned NNF formula.
-pub type F = u32;
+/// An interned NNF formula: its slot in the [`Arena`]. A type of its own, so that formulae,
+/// BDD nodes ([`crate::bdd::Node`]) and variable numbers cannot be mixed up.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub struct FormulaId(u32);
+
+impl FormulaId {
+    /// The formula's slot in its arena's tables.
+    #[inline]
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Node {
@@ -22,15 +32,15 @@ pub enum Node {
         atom: u32,
         positive: bool,
     },
-    And(Box<[F]>),
-    Or(Box<[F]>),
-    X(F),
-    Fin(F),
-    Glob(F),
-    U(F, F),
-    W(F, F),
-    R(F, F),
-    M(F, F),
+    And(Box<[FormulaId]>),
+    Or(Box<[FormulaId]>),
+    X(FormulaId),
+    Fin(FormulaId),
+    Glob(FormulaId),
+    U(FormulaId, FormulaId),
+    W(FormulaId, FormulaId),
+    R(FormulaId, FormulaId),
+    M(FormulaId, FormulaId),
 }
 
 /// Static facts about a formula, computed once at interning.
@@ -50,14 +60,14 @@ pub struct Info {
 pub struct Arena {
     nodes: Vec<Node>,
     info: Vec<Info>,
-    index: FxHashMap<Node, F>,
+    index: FxHashMap<Node, FormulaId>,
     /// The atomic propositions, in order of first occurrence.
     pub atoms: Vec<Proposition>,
     atom_index: FxHashMap<Proposition, u32>,
 }
 
-pub const TT: F = 0;
-pub const FF: F = 1;
+pub const TT: FormulaId = FormulaId(0);
+pub const FF: FormulaId = FormulaId(1);
 
 impl Default for Arena {
     fn default() -> Self {
@@ -79,12 +89,12 @@ impl Arena {
         a
     }
 
-    pub fn node(&self, f: F) -> &Node {
-        &self.nodes[f as usize]
+    pub fn node(&self, f: FormulaId) -> &Node {
+        &self.nodes[f.index()]
     }
 
-    pub fn info(&self, f: F) -> Info {
-        self.info[f as usize]
+    pub fn info(&self, f: FormulaId) -> Info {
+        self.info[f.index()]
     }
 
     pub fn len(&self) -> usize {
@@ -97,7 +107,7 @@ impl Arena {
 
     /// Whether `f` is a temporal operator application, i.e. a variable of the propositional
     /// view.
-    pub fn is_temporal(&self, f: F) -> bool {
+    pub fn is_temporal(&self, f: FormulaId) -> bool {
         !matches!(
             self.node(f),
             Node::Tt | Node::Ff | Node::Lit { .. } | Node::And(_) | Node::Or(_)
@@ -115,12 +125,12 @@ impl Arena {
         i
     }
 
-    fn intern(&mut self, n: Node) -> F {
+    fn intern(&mut self, n: Node) -> FormulaId {
         if let Some(&f) = self.index.get(&n) {
             return f;
         }
         let info = self.compute_info(&n);
-        let f = self.nodes.len() as F;
+        let f = FormulaId(self.nodes.len() as u32);
         self.nodes.push(n.clone());
         self.info.push(info);
         self.index.insert(n, f);
@@ -128,13 +138,13 @@ impl Arena {
     }
 
     fn compute_info(&self, n: &Node) -> Info {
-        let kids: Vec<F> = children_of(n);
-        let mut safety = kids.iter().all(|&k| self.info[k as usize].safety);
-        let mut cosafety = kids.iter().all(|&k| self.info[k as usize].cosafety);
-        let mut finite = kids.iter().all(|&k| self.info[k as usize].finite);
+        let kids: Vec<FormulaId> = children_of(n);
+        let mut safety = kids.iter().all(|&k| self.info[k.index()].safety);
+        let mut cosafety = kids.iter().all(|&k| self.info[k.index()].cosafety);
+        let mut finite = kids.iter().all(|&k| self.info[k.index()].finite);
         let height = 1 + kids
             .iter()
-            .map(|&k| self.info[k as usize].height)
+            .map(|&k| self.info[k.index()].height)
             .max()
             .unwrap_or(0);
         match n {
@@ -156,23 +166,23 @@ impl Arena {
         }
     }
 
-    pub fn lit(&mut self, atom: u32, positive: bool) -> F {
+    pub fn lit(&mut self, atom: u32, positive: bool) -> FormulaId {
         self.intern(Node::Lit { atom, positive })
     }
 
     /// Conjunction with flattening, deduplication, sorting, and `ff` on complementary literals.
-    pub fn and(&mut self, xs: impl IntoIterator<Item = F>) -> F {
+    pub fn and(&mut self, xs: impl IntoIterator<Item = FormulaId>) -> FormulaId {
         self.junction(xs, true)
     }
 
     /// Disjunction with flattening, deduplication, sorting, and `tt` on complementary literals.
-    pub fn or(&mut self, xs: impl IntoIterator<Item = F>) -> F {
+    pub fn or(&mut self, xs: impl IntoIterator<Item = FormulaId>) -> FormulaId {
         self.junction(xs, false)
     }
 
-    fn junction(&mut self, xs: impl IntoIterator<Item = F>, is_and: bool) -> F {
+    fn junction(&mut self, xs: impl IntoIterator<Item = FormulaId>, is_and: bool) -> FormulaId {
         let (unit, zero) = if is_and { (TT, FF) } else { (FF, TT) };
-        let mut out: Vec<F> = Vec::new();
+        let mut out: Vec<FormulaId> = Vec::new();
         for x in xs {
             if x == unit {
                 continue;
@@ -211,15 +221,15 @@ impl Arena {
     }
 
     /// `X φ`, distributed over `∧`/`∨`.
-    pub fn next(&mut self, a: F) -> F {
+    pub fn next(&mut self, a: FormulaId) -> FormulaId {
         match self.node(a).clone() {
             Node::Tt | Node::Ff => a,
             Node::And(xs) => {
-                let ys: Vec<F> = xs.iter().map(|&x| self.next(x)).collect();
+                let ys: Vec<FormulaId> = xs.iter().map(|&x| self.next(x)).collect();
                 self.and(ys)
             }
             Node::Or(xs) => {
-                let ys: Vec<F> = xs.iter().map(|&x| self.next(x)).collect();
+                let ys: Vec<FormulaId> = xs.iter().map(|&x| self.next(x)).collect();
                 self.or(ys)
             }
             _ => self.intern(Node::X(a)),
@@ -227,7 +237,7 @@ impl Arena {
     }
 
     /// Strips leading `X`s: `X X φ ↦ φ`.
-    fn strip_next(&self, mut a: F) -> F {
+    fn strip_next(&self, mut a: FormulaId) -> FormulaId {
         while let Node::X(b) = self.node(a) {
             a = *b;
         }
@@ -235,7 +245,7 @@ impl Arena {
     }
 
     /// `F φ`
-    pub fn finally(&mut self, a: F) -> F {
+    pub fn finally(&mut self, a: FormulaId) -> FormulaId {
         match self.node(a) {
             Node::Tt | Node::Ff | Node::Fin(_) => a,
             // F G F φ = G F φ
@@ -243,11 +253,11 @@ impl Arena {
             // F G X φ = F G φ, and F G (φ ∨ G ψ) = F G φ ∨ F G ψ (also with X before G ψ).
             Node::Glob(b) => {
                 let b = self.strip_next(*b);
-                let disjuncts: Vec<F> = match self.node(b) {
+                let disjuncts: Vec<FormulaId> = match self.node(b) {
                     Node::Or(xs) => xs.to_vec(),
                     _ => vec![b],
                 };
-                let (gs, rest): (Vec<F>, Vec<F>) = disjuncts
+                let (gs, rest): (Vec<FormulaId>, Vec<FormulaId>) = disjuncts
                     .into_iter()
                     .partition(|&x| matches!(self.node(self.strip_next(x)), Node::Glob(_)));
                 if gs.is_empty() {
@@ -282,7 +292,7 @@ impl Arena {
     }
 
     /// `G φ`
-    pub fn globally(&mut self, a: F) -> F {
+    pub fn globally(&mut self, a: FormulaId) -> FormulaId {
         match self.node(a) {
             Node::Tt | Node::Ff | Node::Glob(_) => a,
             // G F G φ = F G φ
@@ -290,11 +300,11 @@ impl Arena {
             // G F X φ = G F φ, and G F (φ ∧ F ψ) = G F φ ∧ G F ψ (also with X before F ψ).
             Node::Fin(b) => {
                 let b = self.strip_next(*b);
-                let conjuncts: Vec<F> = match self.node(b) {
+                let conjuncts: Vec<FormulaId> = match self.node(b) {
                     Node::And(xs) => xs.to_vec(),
                     _ => vec![b],
                 };
-                let (fs, rest): (Vec<F>, Vec<F>) = conjuncts
+                let (fs, rest): (Vec<FormulaId>, Vec<FormulaId>) = conjuncts
                     .into_iter()
                     .partition(|&x| matches!(self.node(self.strip_next(x)), Node::Fin(_)));
                 if fs.is_empty() {
@@ -329,7 +339,7 @@ impl Arena {
     }
 
     /// `φ U ψ`
-    pub fn until(&mut self, a: F, b: F) -> F {
+    pub fn until(&mut self, a: FormulaId, b: FormulaId) -> FormulaId {
         if b == TT || b == FF || a == FF || a == b {
             return b;
         }
@@ -340,7 +350,7 @@ impl Arena {
     }
 
     /// `φ W ψ`
-    pub fn weak_until(&mut self, a: F, b: F) -> F {
+    pub fn weak_until(&mut self, a: FormulaId, b: FormulaId) -> FormulaId {
         if b == TT || a == TT {
             return TT;
         }
@@ -354,7 +364,7 @@ impl Arena {
     }
 
     /// `φ R ψ`
-    pub fn release(&mut self, a: F, b: F) -> F {
+    pub fn release(&mut self, a: FormulaId, b: FormulaId) -> FormulaId {
         if b == TT || b == FF || a == TT || a == b {
             return b;
         }
@@ -365,7 +375,7 @@ impl Arena {
     }
 
     /// `φ M ψ`
-    pub fn strong_release(&mut self, a: F, b: F) -> F {
+    pub fn strong_release(&mut self, a: FormulaId, b: FormulaId) -> FormulaId {
         if b == FF || a == FF {
             return FF;
         }
@@ -379,7 +389,7 @@ impl Arena {
     }
 
     /// Rebuilds a node from (possibly new) children through the simplifying constructors.
-    pub fn rebuild(&mut self, n: &Node, kids: &[F]) -> F {
+    pub fn rebuild(&mut self, n: &Node, kids: &[FormulaId]) -> FormulaId {
         match n {
             Node::Tt => TT,
             Node::Ff => FF,
@@ -397,12 +407,12 @@ impl Arena {
     }
 
     /// The direct subformulae.
-    pub fn children(&self, f: F) -> Vec<F> {
+    pub fn children(&self, f: FormulaId) -> Vec<FormulaId> {
         children_of(self.node(f))
     }
 
     /// Converts a parsed formula to NNF (negated when `negate`), registering its atoms.
-    pub fn from_ltl(&mut self, f: &Ltl, negate: bool) -> F {
+    pub fn from_ltl(&mut self, f: &Ltl, negate: bool) -> FormulaId {
         match f {
             Ltl::True => {
                 if negate {
@@ -424,7 +434,7 @@ impl Arena {
             }
             Ltl::Not(a) => self.from_ltl(a, !negate),
             Ltl::And(xs) | Ltl::Or(xs) => {
-                let ys: Vec<F> = xs.iter().map(|x| self.from_ltl(x, negate)).collect();
+                let ys: Vec<FormulaId> = xs.iter().map(|x| self.from_ltl(x, negate)).collect();
                 if matches!(f, Ltl::And(_)) != negate {
                     self.and(ys)
                 } else {
@@ -517,12 +527,12 @@ impl Arena {
     }
 
     /// A printable view of `f`.
-    pub fn display(&self, f: F) -> Display<'_> {
+    pub fn display(&self, f: FormulaId) -> Display<'_> {
         Display { arena: self, f }
     }
 }
 
-fn children_of(n: &Node) -> Vec<F> {
+fn children_of(n: &Node) -> Vec<FormulaId> {
     match n {
         Node::Tt | Node::Ff | Node::Lit { .. } => vec![],
         Node::And(xs) | Node::Or(xs) => xs.to_vec(),
@@ -534,20 +544,20 @@ fn children_of(n: &Node) -> Vec<F> {
 /// Prints a formula in Spot syntax, fully parenthesised below the top.
 pub struct Display<'a> {
     arena: &'a Arena,
-    f: F,
+    f: FormulaId,
 }
 
 impl fmt::Display for Display<'_> {
     fn fmt(&self, out: &mut fmt::Formatter<'_>) -> fmt::Result {
         let a = self.arena;
-        let sub = |g: F| Display { arena: a, f: g };
-        let atomic = |g: F| {
+        let sub = |g: FormulaId| Display { arena: a, f: g };
+        let atomic = |g: FormulaId| {
             matches!(
                 a.node(g),
                 Node::Tt | Node::Ff | Node::Lit { .. } | Node::X(_) | Node::Fin(_) | Node::Glob(_)
             )
         };
-        let wrap = |out: &mut fmt::Formatter<'_>, g: F| {
+        let wrap = |out: &mut fmt::Formatter<'_>, g: FormulaId| {
             if atomic(g) {
                 write!(out, "{}", sub(g))
             } else {
@@ -608,7 +618,7 @@ impl fmt::Display for Display<'_> {
 mod tests {
     use super::*;
 
-    fn nnf(s: &str) -> (Arena, F) {
+    fn nnf(s: &str) -> (Arena, FormulaId) {
         let mut a = Arena::new();
         let f = proto::parse_ltl(s).unwrap();
         let g = a.from_ltl(&f, false);

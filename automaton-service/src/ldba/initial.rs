@@ -6,13 +6,13 @@ use rustc_hash::{FxHashMap, FxHashSet};
 
 use super::Translator;
 use crate::bdd::{FALSE, MEMO_BYTES, Node, TRUE};
-use crate::formula::{F, Node as N};
+use crate::formula::{FormulaId, Node as N};
 
 impl Translator {
     /// Unfolding (SEJK16 Def. 4, EKS20 Def. 3.4): every `F G U W R M` is expanded once by its
     /// fixpoint law (`F ψ ≡ ψ ∨ X F ψ`, `G ψ ≡ ψ ∧ X G ψ`, …) so the current letter's literals
     /// are explicit; temporal variables then denote next-step obligations.
-    pub fn unfold(&mut self, f: F) -> Node {
+    pub fn unfold(&mut self, f: FormulaId) -> Node {
         if let Some(&n) = self.unfold_memo.get(&f) {
             return n;
         }
@@ -70,7 +70,7 @@ impl Translator {
 
     /// `f` read as an obligation on the next position, in the variable convention of unfolded
     /// states: `F G U W R M` are their own variables, literals and `X` get an extra `X`.
-    pub(super) fn next_bdd(&mut self, f: F) -> Node {
+    pub(super) fn next_bdd(&mut self, f: FormulaId) -> Node {
         match self.arena.node(f).clone() {
             N::Tt => TRUE,
             N::Ff => FALSE,
@@ -167,7 +167,7 @@ impl Translator {
     }
 
     /// The formula a residual stands for: its next-step obligations as formulae.
-    pub fn refold(&mut self, residual: Node) -> Option<F> {
+    pub fn refold(&mut self, residual: Node) -> Option<FormulaId> {
         let (cubes, _) = self.bdd.isop(residual, residual);
         let mut terms = Vec::with_capacity(cubes.len());
         for c in cubes {
@@ -196,11 +196,11 @@ impl Translator {
     }
 
     /// Computes the one-shot obligations of `phi` (see [`Translator::one_shot`]).
-    pub(super) fn compute_one_shot(&mut self, phi: F) {
-        let mut seen: FxHashSet<(F, bool)> = FxHashSet::default();
+    pub(super) fn compute_one_shot(&mut self, phi: FormulaId) {
+        let mut seen: FxHashSet<(FormulaId, bool)> = FxHashSet::default();
         let mut stack = vec![(phi, false)];
-        let mut blocked: FxHashSet<F> = FxHashSet::default();
-        let mut all: FxHashSet<F> = FxHashSet::default();
+        let mut blocked: FxHashSet<FormulaId> = FxHashSet::default();
+        let mut all: FxHashSet<FormulaId> = FxHashSet::default();
         while let Some((f, under_non_cosafety)) = stack.pop() {
             if !seen.insert((f, under_non_cosafety)) {
                 continue;

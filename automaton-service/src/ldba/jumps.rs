@@ -6,15 +6,15 @@ use rustc_hash::{FxHashMap, FxHashSet};
 
 use super::{Breakpoint, TranslateError, Translator};
 use crate::bdd::{FALSE, MEMO_BYTES, Node};
-use crate::formula::{F, FF, Node as N, TT};
+use crate::formula::{FF, FormulaId, Node as N, TT};
 
 /// The obligations of one guess `Y`, shared by the accepting states that check it.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Guess {
     /// The ν-subformulae guessed to hold from the jump on (empty for direct starts).
-    pub y: Vec<F>,
+    pub y: Vec<FormulaId>,
     /// The G(co-safety) operands χⱼ.
-    pub live: Vec<F>,
+    pub live: Vec<FormulaId>,
     /// `unfold(χⱼ)`, the fresh copy added at every step.
     pub fresh: Vec<Node>,
 }
@@ -23,7 +23,12 @@ impl Translator {
     /// `φ[Y]μ` (EKS20 Def. 5.1, the μ-substitution): each ν-subformula in `Y` becomes `tt`;
     /// one outside `Y` becomes its strongest μ-counterpart (`G ψ ↦ ff`, `ψ W χ ↦ ψ U χ`,
     /// `ψ R χ ↦ ψ M χ`). The result is co-safety.
-    pub fn subst_mu(&mut self, f: F, y: &FxHashSet<F>, memo: &mut FxHashMap<F, F>) -> F {
+    pub fn subst_mu(
+        &mut self,
+        f: FormulaId,
+        y: &FxHashSet<FormulaId>,
+        memo: &mut FxHashMap<FormulaId, FormulaId>,
+    ) -> FormulaId {
         if self.arena.info(f).cosafety {
             return f;
         }
@@ -44,7 +49,7 @@ impl Translator {
                 self.arena.strong_release(a, b)
             }
             _ => {
-                let kids: Vec<F> = self
+                let kids: Vec<FormulaId> = self
                     .arena
                     .children(f)
                     .into_iter()
@@ -60,7 +65,7 @@ impl Translator {
     /// What `ψ ∈ Y` demands at every position from the jump on, before substitution:
     /// `G α ↦ α`, `α W β ↦ α ∨ β`, `α R β ↦ β` (since `G(α W β) ≡ G(α ∨ β)` and
     /// `G(α R β) ≡ G β`).
-    fn obligation(&mut self, psi: F) -> F {
+    fn obligation(&mut self, psi: FormulaId) -> FormulaId {
         match self.arena.node(psi).clone() {
             N::Glob(a) => a,
             N::W(a, b) => self.arena.or([a, b]),
@@ -70,7 +75,7 @@ impl Translator {
     }
 
     /// Interns the obligations of a guess.
-    pub(super) fn intern_guess(&mut self, y: Vec<F>, mut live: Vec<F>) -> u32 {
+    pub(super) fn intern_guess(&mut self, y: Vec<FormulaId>, mut live: Vec<FormulaId>) -> u32 {
         live.sort_unstable();
         live.dedup();
         let fresh: Vec<Node> = live.iter().map(|&c| self.unfold(c)).collect();
@@ -90,11 +95,14 @@ impl Translator {
 
     /// Splits co-safety obligations into G(safety) conjuncts (finite ones: `G` of them is a
     /// safety formula) and G(co-safety) operands.
-    pub(super) fn split_obligations(&mut self, obligations: &[F]) -> (F, Vec<F>) {
+    pub(super) fn split_obligations(
+        &mut self,
+        obligations: &[FormulaId],
+    ) -> (FormulaId, Vec<FormulaId>) {
         let mut finite = Vec::new();
         let mut live = Vec::new();
         for &o in obligations {
-            let conj: Vec<F> = match self.arena.node(o) {
+            let conj: Vec<FormulaId> = match self.arena.node(o) {
                 N::And(xs) => xs.to_vec(),
                 _ => vec![o],
             };
@@ -111,10 +119,10 @@ impl Translator {
 
     /// The ν-subformulae that a guess from `state` must decide on: those occurring in the
     /// state's temporal variables, at any depth.
-    fn relevant_nu(&mut self, state: Node) -> Vec<F> {
+    fn relevant_nu(&mut self, state: Node) -> Vec<FormulaId> {
         let mut out = Vec::new();
         let mut seen = FxHashSet::default();
-        let mut stack: Vec<F> = self
+        let mut stack: Vec<FormulaId> = self
             .bdd
             .support(state)
             .into_iter()
@@ -140,13 +148,13 @@ impl Translator {
     /// another jump from `q`.
     pub fn jumps(&mut self, q: Node) -> Result<Vec<Breakpoint>, TranslateError> {
         let nu = self.relevant_nu(q);
-        let roots: Vec<F> = self
+        let roots: Vec<FormulaId> = self
             .bdd
             .support(q)
             .into_iter()
             .filter_map(|v| self.formula_of_var(v))
             .collect();
-        let mut candidates: Vec<Vec<F>> = Vec::new();
+        let mut candidates: Vec<Vec<FormulaId>> = Vec::new();
         self.enumerate_guesses(
             &roots,
             &nu,
@@ -194,12 +202,12 @@ impl Translator {
     /// branched on.
     fn enumerate_guesses(
         &mut self,
-        roots: &[F],
-        nu: &[F],
+        roots: &[FormulaId],
+        nu: &[FormulaId],
         i: usize,
-        y: &mut Vec<F>,
-        excluded: &mut FxHashSet<F>,
-        out: &mut Vec<Vec<F>>,
+        y: &mut Vec<FormulaId>,
+        excluded: &mut FxHashSet<FormulaId>,
+        out: &mut Vec<Vec<FormulaId>>,
     ) -> Result<(), TranslateError> {
         if out.len() > self.limits.max_guesses {
             return Err(TranslateError::TooManyGuesses(self.limits.max_guesses));
@@ -209,7 +217,7 @@ impl Translator {
             if !y.is_empty() {
                 self.bdd
                     .meter()
-                    .charge(size_of::<Vec<F>>() + y.len() * size_of::<F>());
+                    .charge(size_of::<Vec<FormulaId>>() + y.len() * size_of::<FormulaId>());
                 out.push(y.clone());
             }
             return Ok(());
@@ -233,9 +241,14 @@ impl Translator {
     }
 
     /// Whether `target` occurs below `roots` on a path that enters no formula of `blocked`.
-    fn reachable_avoiding(&self, roots: &[F], target: F, blocked: &FxHashSet<F>) -> bool {
+    fn reachable_avoiding(
+        &self,
+        roots: &[FormulaId],
+        target: FormulaId,
+        blocked: &FxHashSet<FormulaId>,
+    ) -> bool {
         let mut seen = FxHashSet::default();
-        let mut stack: Vec<F> = roots.to_vec();
+        let mut stack: Vec<FormulaId> = roots.to_vec();
         while let Some(f) = stack.pop() {
             if f == target {
                 return true;
@@ -250,15 +263,15 @@ impl Translator {
     }
 
     /// The accepting state a jump with guess `y` leads to from `q`, if the guess is consistent.
-    fn jump_target(&mut self, q: Node, y: Vec<F>) -> Option<Breakpoint> {
+    fn jump_target(&mut self, q: Node, y: Vec<FormulaId>) -> Option<Breakpoint> {
         let before = self.arena.len();
         let target = self.jump_target_uncharged(q, y);
         self.charge_formulas(before);
         target
     }
 
-    fn jump_target_uncharged(&mut self, q: Node, y: Vec<F>) -> Option<Breakpoint> {
-        let yset: FxHashSet<F> = y.iter().copied().collect();
+    fn jump_target_uncharged(&mut self, q: Node, y: Vec<FormulaId>) -> Option<Breakpoint> {
+        let yset: FxHashSet<FormulaId> = y.iter().copied().collect();
         let mut memo = FxHashMap::default();
         let mut obligations = Vec::new();
         for &psi in &y {

@@ -39,7 +39,7 @@ use rustc_hash::{FxHashMap, FxHashSet};
 
 use crate::bdd::{Bdd, MEMO_BYTES, Node, TRUE};
 use crate::budget::Meter;
-use crate::formula::{Arena, F, Node as N};
+use crate::formula::{Arena, FormulaId, Node as N};
 
 pub use accepting::Breakpoint;
 pub use jumps::Guess;
@@ -112,7 +112,7 @@ pub struct Raw {
     pub epsilon: Vec<Vec<usize>>,
     pub initial: usize,
     /// Display formula of each initial-component state, where known.
-    pub origin: Vec<Option<F>>,
+    pub origin: Vec<Option<FormulaId>>,
     /// For initial-component states: a residual (next-step obligations) that leads there.
     pub residual: Vec<Option<Node>>,
     /// Whether the portfolio built the automaton without any guess.
@@ -126,15 +126,15 @@ pub struct Translator {
     pub n_atoms: u32,
     /// The alphabet: assignments outside it never occur.
     pub care: Node,
-    var_formula: Vec<F>,
-    formula_var: FxHashMap<F, u32>,
-    unfold_memo: FxHashMap<F, Node>,
+    var_formula: Vec<FormulaId>,
+    formula_var: FxHashMap<FormulaId, u32>,
+    unfold_memo: FxHashMap<FormulaId, Node>,
     succ_memo: FxHashMap<Node, Node>,
     cof_memo: FxHashMap<Node, Vec<(Node, Node)>>,
     absorbing_memo: FxHashMap<(u32, usize), bool>,
     /// Temporal subformulae that are co-safety and have only co-safety temporal ancestors:
     /// obligations that are created once and never regenerated.
-    one_shot: FxHashSet<F>,
+    one_shot: FxHashSet<FormulaId>,
     pub guesses: Vec<Guess>,
     guess_index: FxHashMap<Guess, u32>,
     limits: Limits,
@@ -174,7 +174,7 @@ impl Translator {
     }
 
     /// The BDD variable standing for temporal formula `f` (created on first use).
-    fn var(&mut self, f: F) -> Node {
+    fn var(&mut self, f: FormulaId) -> Node {
         let v = match self.formula_var.get(&f) {
             Some(&v) => v,
             None => {
@@ -188,14 +188,14 @@ impl Translator {
     }
 
     /// The formula of temporal variable `v`.
-    pub fn formula_of_var(&self, v: u32) -> Option<F> {
+    pub fn formula_of_var(&self, v: u32) -> Option<FormulaId> {
         v.checked_sub(self.n_atoms)
             .and_then(|i| self.var_formula.get(i as usize).copied())
     }
 
     /// What temporal variable `v` requires of the *next* position: `ψ` for `X ψ`, the formula
     /// itself for `F G U W R M` (whose unfolding leaves them as next-step obligations).
-    pub fn next_formula(&self, v: u32) -> Option<F> {
+    pub fn next_formula(&self, v: u32) -> Option<FormulaId> {
         let f = self.formula_of_var(v)?;
         Some(match self.arena.node(f) {
             N::X(a) => *a,
@@ -204,7 +204,7 @@ impl Translator {
     }
 
     /// Builds the raw automaton for NNF formula `phi`.
-    pub fn build(&mut self, phi: F) -> Result<Raw, TranslateError> {
+    pub fn build(&mut self, phi: FormulaId) -> Result<Raw, TranslateError> {
         self.compute_one_shot(phi);
         let info = self.arena.info(phi);
         let mut raw = Raw {
@@ -224,7 +224,7 @@ impl Translator {
                    index: &mut FxHashMap<StateKey, usize>,
                    queue: &mut VecDeque<usize>,
                    key: StateKey,
-                   origin: Option<F>|
+                   origin: Option<FormulaId>|
          -> Result<usize, TranslateError> {
             if let Some(&i) = index.get(&key) {
                 return Ok(i);

@@ -3,11 +3,11 @@
 //! accepting component, so their automaton needs no guess.
 
 use super::{Breakpoint, Translator};
-use crate::formula::{F, Node as N};
+use crate::formula::{FormulaId, Node as N};
 
 impl Translator {
     /// `f ≡ G χ` with `χ` co-safety, looking through `X`: returns `χ` (or `X…χ`).
-    fn as_g_cosafety(&mut self, f: F) -> Option<F> {
+    fn as_g_cosafety(&mut self, f: FormulaId) -> Option<FormulaId> {
         match self.arena.node(f).clone() {
             N::Glob(c) if self.arena.info(c).cosafety => Some(c),
             N::X(g) => {
@@ -20,15 +20,15 @@ impl Translator {
 
     /// For a conjunction of safety, co-safety and G(co-safety) formulae, the accepting state
     /// that checks it from the first position: a deterministic automaton with no guess.
-    pub fn direct_start(&mut self, phi: F) -> Option<Breakpoint> {
+    pub fn direct_start(&mut self, phi: FormulaId) -> Option<Breakpoint> {
         let before = self.arena.len();
         let start = self.direct_start_uncharged(phi);
         self.charge_formulas(before);
         start
     }
 
-    fn direct_start_uncharged(&mut self, phi: F) -> Option<Breakpoint> {
-        let conjuncts: Vec<F> = match self.arena.node(phi) {
+    fn direct_start_uncharged(&mut self, phi: FormulaId) -> Option<Breakpoint> {
+        let conjuncts: Vec<FormulaId> = match self.arena.node(phi) {
             N::And(xs) => xs.to_vec(),
             _ => vec![phi],
         };
