@@ -58,7 +58,7 @@ use transport::zenoh::bytes::Encoding;
 use transport::zenoh::liveliness::LivelinessToken;
 use transport::zenoh::query::{Query, Queryable};
 use transport::zenoh::{self, Wait};
-use transport::{Abbrev, Counters, Keys};
+use transport::{Abbrev, CounterSnapshot, Counters, Keys};
 
 use crate::automaton::{Error, Ldba, Options, translate};
 use crate::bdd::MEMO_BYTES;
@@ -822,7 +822,12 @@ impl Engine {
     pub fn stats(&self) -> Stats {
         let s = &self.stats;
         let get = |c: &AtomicU64| c.load(Ordering::Relaxed);
-        let (accepted, wrong_version, malformed, _stale) = self.counters.snapshot();
+        let CounterSnapshot {
+            accepted,
+            wrong_version,
+            malformed,
+            ..
+        } = self.counters.snapshot();
         let (cached, cache_bytes) = {
             let cache = lock(&self.cache);
             (cache.lru.len(), cache.bytes)

@@ -157,14 +157,28 @@ impl Counters {
         }
     }
 
-    pub fn snapshot(&self) -> (u64, u64, u64, u64) {
-        (
-            self.accepted.load(Ordering::Relaxed),
-            self.wrong_version.load(Ordering::Relaxed),
-            self.malformed.load(Ordering::Relaxed),
-            self.stale.load(Ordering::Relaxed),
-        )
+    /// The counts so far, each read on its own (relaxed), so they need not be one instant's.
+    pub fn snapshot(&self) -> CounterSnapshot {
+        CounterSnapshot {
+            accepted: self.accepted.load(Ordering::Relaxed),
+            wrong_version: self.wrong_version.load(Ordering::Relaxed),
+            malformed: self.malformed.load(Ordering::Relaxed),
+            stale: self.stale.load(Ordering::Relaxed),
+        }
     }
+}
+
+/// What [`Counters::snapshot`] read: the messages a service accepted and refused, by reason.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CounterSnapshot {
+    /// Messages decoded and handled.
+    pub accepted: u64,
+    /// Messages refused for another protocol version.
+    pub wrong_version: u64,
+    /// Messages refused as undecodable.
+    pub malformed: u64,
+    /// Messages dropped as stale.
+    pub stale: u64,
 }
 
 /// Longest detail a refusal log line carries: a reason, never the payload.

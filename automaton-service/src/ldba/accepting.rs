@@ -23,6 +23,17 @@ pub struct Breakpoint {
     pub pending: Box<[Node]>,
 }
 
+/// One letter-edge of the accepting component, what [`Translator::acc_successors`] returns.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BreakpointEdge {
+    /// The letters that take it, within the alphabet.
+    pub label: Node,
+    /// The successor breakpoint state.
+    pub to: Breakpoint,
+    /// Whether it carries the Büchi mark: the round-robin index wrapped around.
+    pub accepting: bool,
+}
+
 impl Translator {
     /// The first breakpoint state of a guess, entered by its jump (design doc, "Guessing G-sets
     /// and ε-jumps", step 4): `C` is the remainder `r`, or `tt` where `S ∧ L(𝒢)` implies it or
@@ -141,8 +152,8 @@ impl Translator {
         a
     }
 
-    /// The successors of a breakpoint state by letter class: `(label, successor, accepting)`.
-    pub fn acc_successors(&mut self, st: &Breakpoint) -> Vec<(Node, Breakpoint, bool)> {
+    /// The successors of a breakpoint state by letter class, one edge per successor and mark.
+    pub fn acc_successors(&mut self, st: &Breakpoint) -> Vec<BreakpointEdge> {
         let fresh = self.guesses[st.guess as usize].fresh.clone();
         let k = fresh.len();
         // Obligations that hold only the fresh copy and absorb older ones stay so whatever
@@ -164,7 +175,7 @@ impl Translator {
             }
             work.push((label, rs[1], rs[2], pending_r));
         }
-        let mut out: Vec<(Node, Breakpoint, bool)> = Vec::new();
+        let mut out: Vec<BreakpointEdge> = Vec::new();
         'item: while let Some((label, safety_r, current_r, pending_r)) = work.pop() {
             self.bdd.meter().tick();
             let safety = self.af_residual(safety_r);
@@ -200,13 +211,18 @@ impl Translator {
             };
             match self.advance(&mut next, &arrival) {
                 Ok(acc) => {
-                    if let Some(slot) = out.iter_mut().find(|(_, s, a)| *s == next && *a == acc) {
-                        slot.0 = self.bdd.or(slot.0, label);
+                    if let Some(slot) = out.iter_mut().find(|e| e.to == next && e.accepting == acc)
+                    {
+                        slot.label = self.bdd.or(slot.label, label);
                     } else {
                         self.bdd
                             .meter()
-                            .charge(size_of::<(Node, Breakpoint, bool)>() + k * size_of::<Node>());
-                        out.push((label, next, acc));
+                            .charge(size_of::<BreakpointEdge>() + k * size_of::<Node>());
+                        out.push(BreakpointEdge {
+                            label,
+                            to: next,
+                            accepting: acc,
+                        });
                     }
                 }
                 Err(j) => {

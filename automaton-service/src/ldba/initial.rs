@@ -8,6 +8,21 @@ use super::Translator;
 use crate::bdd::{FALSE, MEMO_BYTES, Node, TRUE};
 use crate::formula::{FormulaId, Node as N};
 
+/// One af-successor of an initial-component state and the letters that lead to it (SEJK16
+/// Def. 5, by letter class), what [`Translator::af_successors`] returns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AfSuccessor {
+    /// The successor, an unfolded af-state; never `ff`.
+    pub state: Node,
+    /// The letters that lead to it, within the alphabet.
+    pub label: Node,
+    /// Whether some residual leading to it owes no one-shot obligation, so jumps from it need
+    /// not wait for the initial component to discharge one (Owl's "blocking co-safety").
+    pub unblocked: bool,
+    /// One residual (next-step obligations) leading to it, from which its formula is read back.
+    pub residual: Node,
+}
+
 impl Translator {
     /// Unfolding (SEJK16 Def. 4, EKS20 Def. 3.4): every `F G U W R M` is expanded once by its
     /// fixpoint law (`F ψ ≡ ψ ∨ X F ψ`, `G ψ ≡ ψ ∧ X G ψ`, …) so the current letter's literals
@@ -144,23 +159,27 @@ impl Translator {
         out
     }
 
-    /// The af-successors of an unfolded state, by letter class (SEJK16 Def. 5): each successor
-    /// with the letters that lead to it, and whether some residual leading to it owes no
-    /// one-shot obligation. `ff` successors are omitted.
-    pub fn af_successors(&mut self, state: Node) -> Vec<(Node, Node, bool, Node)> {
-        let mut out: Vec<(Node, Node, bool, Node)> = Vec::new();
+    /// The af-successors of an unfolded state, by letter class (SEJK16 Def. 5): one per
+    /// successor, with the letters that lead to it. `ff` successors are omitted.
+    pub fn af_successors(&mut self, state: Node) -> Vec<AfSuccessor> {
+        let mut out: Vec<AfSuccessor> = Vec::new();
         for (res, label) in self.letter_classes(state) {
             self.bdd.meter().tick();
             let s = self.af_residual(res);
             if s == FALSE {
                 continue;
             }
-            let free = !self.owes_one_shot(res);
-            if let Some(slot) = out.iter_mut().find(|(t, _, _, _)| *t == s) {
-                slot.1 = self.bdd.or(slot.1, label);
-                slot.2 |= free;
+            let unblocked = !self.owes_one_shot(res);
+            if let Some(slot) = out.iter_mut().find(|t| t.state == s) {
+                slot.label = self.bdd.or(slot.label, label);
+                slot.unblocked |= unblocked;
             } else {
-                out.push((s, label, free, res));
+                out.push(AfSuccessor {
+                    state: s,
+                    label,
+                    unblocked,
+                    residual: res,
+                });
             }
         }
         out

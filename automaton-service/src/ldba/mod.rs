@@ -41,7 +41,8 @@ use crate::bdd::{Bdd, MEMO_BYTES, Node, TRUE};
 use crate::budget::Meter;
 use crate::formula::{Arena, FormulaId, Node as N};
 
-pub use accepting::Breakpoint;
+pub use accepting::{Breakpoint, BreakpointEdge};
+pub use initial::AfSuccessor;
 pub use jumps::Guess;
 
 /// Estimated bytes one interned formula keeps (node, info, index entry).
@@ -287,26 +288,26 @@ impl Translator {
                 break;
             };
             initial_ids.push(i);
-            for (succ, label, free, residual) in self.af_successors(q) {
-                let safe = self.is_safety_state(succ);
+            for succ in self.af_successors(q) {
+                let safe = self.is_safety_state(succ.state);
                 let origin = None;
                 let j = add(
                     self.bdd.meter(),
                     &mut raw,
                     &mut index,
                     &mut queue,
-                    StateKey::Initial(succ),
+                    StateKey::Initial(succ.state),
                     origin,
                 )?;
                 if raw.residual[j].is_none() {
-                    raw.residual[j] = Some(residual);
+                    raw.residual[j] = Some(succ.residual);
                 }
-                if free {
+                if succ.unblocked {
                     unblocked.insert(j);
                 }
                 self.bdd.meter().charge(EDGE_BYTES);
                 raw.edges[i].push(RawEdge {
-                    label,
+                    label: succ.label,
                     to: j,
                     accepting: safe,
                 });
@@ -343,20 +344,20 @@ impl Translator {
             let StateKey::Accepting(st) = raw.states[i].clone() else {
                 continue;
             };
-            for (label, next, acc) in self.acc_successors(&st) {
+            for edge in self.acc_successors(&st) {
                 let j = add(
                     self.bdd.meter(),
                     &mut raw,
                     &mut index,
                     &mut queue,
-                    StateKey::Accepting(next),
+                    StateKey::Accepting(edge.to),
                     None,
                 )?;
                 self.bdd.meter().charge(EDGE_BYTES);
                 raw.edges[i].push(RawEdge {
-                    label,
+                    label: edge.label,
                     to: j,
-                    accepting: acc,
+                    accepting: edge.accepting,
                 });
             }
         }
