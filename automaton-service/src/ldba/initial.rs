@@ -1,6 +1,6 @@
-//! The initial component (SEJK16 §4, EKS20 §3; the design doc's "Initial component"):
-//! unfolding, the after-function on unfolded states, and the one-shot co-safety obligations
-//! that decide where ε-jumps may wait.
+//! The initial component (SEJK16 Def. 4–5, EKS20 Def. 3.2 and 3.4; the design doc's "Initial
+//! component" and "The after-function"): unfolding, the after-function on unfolded states, and
+//! the one-shot co-safety obligations that decide where ε-jumps may wait.
 
 use rustc_hash::{FxHashMap, FxHashSet};
 

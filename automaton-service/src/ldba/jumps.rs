@@ -1,6 +1,7 @@
-//! Guessing G-sets and ε-jumps (SEJK16 Def. 11, EKS20 §5; the design doc's "Guessing G-sets
-//! and ε-jumps"): the candidate sets `Y` of ν-subformulae, the μ-substitution `φ[Y]μ`, the
-//! obligations a guess leaves, and the maximal jumps from an initial-component state.
+//! Guessing G-sets and ε-jumps (SEJK16 Def. 11, EKS20 Def. 5.1 and Thm. 5.5; the design doc's
+//! "Guessing G-sets and ε-jumps"): the candidate sets `Y` of ν-subformulae, the μ-substitution
+//! `φ[Y]μ`, the obligations a guess leaves, and the maximal jumps from an initial-component
+//! state.
 
 use rustc_hash::{FxHashMap, FxHashSet};
 

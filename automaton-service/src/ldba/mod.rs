@@ -384,3 +384,32 @@ fn cyclic_states(raw: &Raw, ids: &[usize]) -> FxHashSet<usize> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::{Options, translate};
+
+    /// The design doc's "Reference sizes (Owl, transition-based Büchi)", ε kept and the sink
+    /// not counted, plus the worked example's shape: these sizes must not drift.
+    #[test]
+    fn reference_sizes_of_the_design_doc() {
+        let cases = [
+            ("G F a", 1, true),
+            ("G F a & G F b", 2, true),
+            ("G F a & G F b & G F c & G F d & G F e", 5, true),
+            ("F G a", 2, false),
+            ("(F G a) | F b", 3, false),
+            ("G (a -> F b)", 2, true),
+            ("G F a | F G b", 3, false),
+        ];
+        for (formula, states, deterministic) in cases {
+            let ldba = translate(formula, &Options::default()).expect(formula);
+            assert_eq!(ldba.num_live_states(), states, "{formula}");
+            // ∧ GF and G(a → F b) are direct starts of the portfolio: no guess, no ε.
+            assert_eq!(ldba.deterministic, deterministic, "{formula}");
+        }
+        // The worked example: one ε-jump, from q0 into the check of the guess {G a}.
+        let ldba = translate("(F G a) | F b", &Options::default()).expect("worked example");
+        assert_eq!(ldba.num_epsilon(), 1);
+    }
+}
