@@ -4,10 +4,12 @@
 //! binary (a CLI and a zenoh query service). Modules, in pipeline order:
 //! - [`formula`]: NNF formulae, hash-consed;
 //! - [`bdd`]: the BDDs that make states canonical up to propositional equivalence;
-//! - [`ldba`]: the SEJK16/EKS20 construction (after-function, unfolding, G-set guesses,
-//!   accepting component, portfolio);
+//! - [`ldba`]: the SEJK16/EKS20 construction, a file per part: `initial` (after-function,
+//!   unfolding), `jumps` (G-set guesses), `accepting` (breakpoints), `portfolio`;
 //! - [`constraints`]: alphabet constraints stated by environments;
-//! - [`automaton`]: the finished automaton: sink, SCCs, stepping;
+//! - [`automaton`]: the finished automaton (its passes: live states, bisimulation, SCCs),
+//!   stepping;
+//! - [`graph`]: strongly connected components, iteratively;
 //! - [`sequences`]: reach-avoid sequences from any state (the paper's Algorithm 1);
 //! - [`minimize`]: small Boolean formulae for edge labels;
 //! - [`output`]: HOA, DOT and JSON;
@@ -16,6 +18,10 @@
 //! - [`alloc`]: a counting global allocator, for the service's heap bound.
 //!
 //! Over zenoh: [`service`] answers LDBA and sequence queries, [`client`] asks them.
+//!
+//! # In one training step
+//! Not on the update's path: actors ask it (through [`client`]) for the reach-avoid
+//! sequences of an LTL task's current LDBA state, once per state change, and cache them.
 
 pub mod alloc;
 pub mod automaton;
