@@ -172,6 +172,10 @@ pub struct TrainConfig {
     /// (state-independent learned log standard deviations).
     #[serde(default, skip_serializing_if = "is_bounded")]
     pub std_head: StdHead,
+    /// With `std_head = "log_std"`: the standard deviation actions start from (default
+    /// ln 2 ≈ 0.69, the bounded head's at initialisation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_std: Option<f32>,
 }
 
 fn is_bounded(h: &StdHead) -> bool {
@@ -197,6 +201,7 @@ impl TrainConfig {
             checkpoint_every: 10,
             sizes: toml::Table::new(),
             std_head: StdHead::Bounded,
+            initial_std: None,
         }
     }
 
@@ -204,6 +209,14 @@ impl TrainConfig {
     pub fn from_toml(text: &str) -> Result<Self, String> {
         let c: TrainConfig = toml::from_str(text).map_err(|e| format!("invalid config: {e}"))?;
         c.ppo.validate()?;
+        if let Some(s) = c.initial_std {
+            if c.std_head != StdHead::LogStd {
+                return Err("initial_std needs std_head = \"log_std\"".into());
+            }
+            if !(s.is_finite() && s > 0.0 && s <= 10.0) {
+                return Err(format!("initial_std = {s} is not a deviation in (0, 10]"));
+            }
+        }
         for env in EnvKind::ALL {
             c.sizes(env)?;
         }
@@ -316,6 +329,29 @@ mod tests {
                 .unwrap_err()
                 .contains("num_envs")
         );
+    }
+
+    #[test]
+    fn initial_std_needs_the_log_std_head_and_a_deviation() {
+        let base = toml::to_string(&TrainConfig::paper("xyz")).unwrap();
+        let with = |head: &str, std: &str| {
+            TrainConfig::from_toml(&format!("{head}initial_std = {std}\n{base}"))
+        };
+        let c = with("std_head = \"log_std\"\n", "0.3").unwrap();
+        assert_eq!(c.initial_std, Some(0.3));
+        assert!(with("", "0.3").unwrap_err().contains("log_std"));
+        for bad in ["0.0", "-1.0", "11.0", "nan"] {
+            let err = with("std_head = \"log_std\"\n", bad).unwrap_err();
+            assert!(err.contains("initial_std"), "{bad}: {err}");
+        }
+        // The networks start there: the learned log std is ln 0.3.
+        let mut net = crate::setup::net_config(EnvKind::Xyz, policy::Method::Plato, false);
+        net.std_head = StdHead::LogStd;
+        net.initial_std = c.initial_std;
+        let model = policy::weights::build(&net, &policy::cpu_device());
+        let log_std = model.log_std.expect("a log std").val().into_data();
+        let v: Vec<f32> = log_std.to_vec().unwrap();
+        assert!(v.iter().all(|x| (x - 0.3f32.ln()).abs() < 1e-6), "{v:?}");
     }
 
     #[test]

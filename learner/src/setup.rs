@@ -83,6 +83,7 @@ pub fn net_config_sized(env: EnvKind, method: Method, sizes: Sizes) -> NetConfig
         max_true: max_true(env),
         sizes,
         std_head: policy::config::StdHead::default(),
+        initial_std: None,
     }
 }
 

@@ -117,6 +117,7 @@ pub fn run_learner(
     let sizes = c.sizes(opts.run.env).map_err(LearnerError::Config)?;
     let mut net = net_config_sized(opts.run.env, opts.run.method, sizes);
     net.std_head = c.std_head;
+    net.initial_std = c.initial_std;
     let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.run.seed);
     let Start {
         mut update,

@@ -253,6 +253,10 @@ pub struct NetConfig {
     /// Continuous actions: how the standard deviation is parameterised.
     #[serde(default)]
     pub std_head: StdHead,
+    /// `log_std` head: the standard deviation it starts from (default `softplus(0)` = ln 2).
+    /// Only fresh networks use it; loaded weights carry their own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_std: Option<f32>,
 }
 
 impl NetConfig {

@@ -75,8 +75,9 @@ impl ActorCritic {
                 let (std_head, log_std) = match config.std_head {
                     StdHead::Bounded => (Some(linear(hidden, dim, 0.01, device)), None),
                     StdHead::LogStd => {
-                        // softplus(0) = ln 2: the bounded head's deviation at initialisation.
-                        let start = std::f32::consts::LN_2.ln();
+                        // By default softplus(0) = ln 2: the bounded head's deviation at
+                        // initialisation.
+                        let start = config.initial_std.unwrap_or(std::f32::consts::LN_2).ln();
                         let v = Tensor::<1>::full([dim], start, device);
                         (None, Some(Param::from_tensor(v)))
                     }

@@ -180,6 +180,7 @@ mod tests {
             max_true: 1,
             sizes: Sizes::tiny(),
             std_head: Default::default(),
+            initial_std: None,
         }
     }
 
