@@ -350,7 +350,7 @@ mod tests {
         net.initial_std = c.initial_std;
         let model = policy::weights::build(&net, &policy::cpu_device());
         let log_std = model.log_std.expect("a log std").val().into_data();
-        let v: Vec<f32> = log_std.to_vec().unwrap();
+        let v: Vec<f32> = log_std.try_to_vec::<f32>().unwrap();
         assert!(v.iter().all(|x| (x - 0.3f32.ln()).abs() < 1e-6), "{v:?}");
     }
 

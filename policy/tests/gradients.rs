@@ -61,6 +61,7 @@ fn config(method: Method, obs: ObsSpace, action: ActionSpace) -> NetConfig {
         max_true: 2,
         sizes: Sizes::tiny(),
         std_head: Default::default(),
+        initial_std: None,
     }
 }
 
