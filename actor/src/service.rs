@@ -376,7 +376,28 @@ impl Acting<'_> {
             });
             let seed = episode_seed(cfg.seed, e, cfg.id);
             let curriculum = match (state, self.collector.take()) {
-                (None, Some(old)) => old.curriculum().clone(),
+                (None, Some(old)) => {
+                    if reseed.is_some() {
+                        tracing::info!(
+                            actor = cfg.id,
+                            "the restart carries no curriculum state for this actor; it keeps its own"
+                        );
+                    }
+                    old.curriculum().clone()
+                }
+                (None, None) if e > 0 => {
+                    tracing::info!(
+                        actor = cfg.id,
+                        epoch = e,
+                        "the learner has no curriculum state for this actor; it starts afresh"
+                    );
+                    curriculum_from(
+                        &cfg.curriculum,
+                        None,
+                        cfg.seed.wrapping_add(1000 + u64::from(cfg.id)),
+                        cfg.id,
+                    )
+                }
                 (s, _) => curriculum_from(
                     &cfg.curriculum,
                     s,

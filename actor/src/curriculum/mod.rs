@@ -28,7 +28,8 @@ pub mod sampler;
 use std::collections::VecDeque;
 use std::sync::OnceLock;
 
-pub use proto::curriculum::{CurriculumState, Outcome, RngState, StageChange};
+use proto::curriculum::RngState;
+pub use proto::curriculum::{CurriculumState, Outcome, StageChange};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
@@ -300,7 +301,7 @@ pub struct Curriculum {
 }
 
 /// A ChaCha8 generator's position, as the wire and checkpoints carry it.
-pub fn rng_state(rng: &EnvRng) -> RngState {
+fn rng_state(rng: &EnvRng) -> RngState {
     RngState {
         seed: rng.get_seed(),
         stream: rng.get_stream(),
@@ -309,7 +310,7 @@ pub fn rng_state(rng: &EnvRng) -> RngState {
 }
 
 /// The generator at a carried position.
-pub fn rng_from_state(s: &RngState) -> EnvRng {
+fn rng_from_state(s: &RngState) -> EnvRng {
     let mut rng = EnvRng::from_seed(s.seed);
     rng.set_stream(s.stream);
     rng.set_word_pos(s.word_pos);
