@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! learner train --env xyz --method plato --steps N --seed S --out runs/NAME [--train-config F] [--resume]
-//! learner eval --run runs/NAME --specs reach_avoid|finite|infinite --episodes 512 [--unseen] [--render]
+//! learner eval --run runs/NAME --specs reach_avoid|finite|infinite --episodes 512 [--unseen] [--render] [--out DIR]
 //! learner report --run runs/NAME-s1 --run runs/NAME-s2 --specs finite [--out DIR]
 //! ```
 
@@ -206,6 +206,10 @@ enum Command {
         /// evaluation, RUN/best.safetensors) or a safetensors file.
         #[arg(long, default_value = "latest")]
         weights: String,
+        /// Where the evaluation files (and `--render`'s eval/ pictures) go, instead of RUN: to
+        /// re-evaluate a committed run without touching its files.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
     },
     /// Several runs (seeds) of one or more methods as the paper reports them: mean ± std across
     /// seeds per specification, from the evaluation files `learner eval` wrote, and the
@@ -298,7 +302,11 @@ fn run(cli: Cli) -> Result<(), String> {
             deterministic,
             seed,
             weights,
+            out,
         } => {
+            let out = out.unwrap_or_else(|| run.clone());
+            std::fs::create_dir_all(&out)
+                .map_err(|e| format!("creating {}: {e}", out.display()))?;
             let net: NetConfig = serde_json::from_str(
                 &std::fs::read_to_string(run.join("net.json"))
                     .map_err(|e| format!("reading {}: {e}", run.join("net.json").display()))?,
@@ -314,7 +322,7 @@ fn run(cli: Cli) -> Result<(), String> {
             } else {
                 PropSetKind::default_for(env)
             };
-            let render_dir = render.then(|| run.join("eval"));
+            let render_dir = render.then(|| out.join("eval"));
             if let Some(d) = &render_dir {
                 std::fs::create_dir_all(d).map_err(|e| e.to_string())?;
             }
@@ -351,7 +359,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 weights: weights_arg,
                 deterministic,
             };
-            let file = run.join(report::eval_file_name(name, &which));
+            let file = out.join(report::eval_file_name(name, &which));
             std::fs::write(&file, json).map_err(|e| format!("writing {}: {e}", file.display()))?;
             let file = file.with_extension("md");
             std::fs::write(&file, md).map_err(|e| format!("writing {}: {e}", file.display()))?;
