@@ -311,10 +311,11 @@ mod tests {
         };
         let mut stable = read("xyz-cpu-stable.toml");
         let small = read("xyz-cpu-small.toml");
+
         assert_eq!(stable.std_head, StdHead::LogStd);
         assert!(stable.ppo.anneal_lr && !stable.ppo.anneal_ent);
         assert_eq!(stable.ppo.ent_coef, 0.0);
-        assert_eq!(stable.ppo.total_steps, 10_000_000);
+        assert_eq!(stable.ppo.total_steps, 20_000_000);
         stable.std_head = StdHead::Bounded;
         stable.ppo.anneal_lr = false;
         stable.ppo.ent_coef = small.ppo.ent_coef;
