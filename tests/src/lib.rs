@@ -7,7 +7,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// A workspace binary, next to the test executable's `deps/` directory. The first call in a
-/// test process builds the three service binaries with the test's own profile, so
+/// test process builds the workspace's binaries with the test's own profile, so
 /// `cargo test -p e2e` works on its own and never runs binaries older than the sources (an
 /// up-to-date build takes a fraction of a second). `PLATO_E2E_NO_BUILD=1` skips the build.
 pub fn bin(name: &str) -> PathBuf {
@@ -31,7 +31,7 @@ pub fn bin(name: &str) -> PathBuf {
     p
 }
 
-/// `cargo build` of the service binaries into `dir` (`target/<profile>`).
+/// Builds the workspace's binaries (and tests) into `dir` (`target/<profile>`).
 fn build_services(dir: &Path) -> Result<(), String> {
     let profile = dir
         .file_name()
@@ -42,27 +42,21 @@ fn build_services(dir: &Path) -> Result<(), String> {
         .ok_or_else(|| format!("no target directory above {}", dir.display()))?;
     // The `cargo` that runs the tests, else the one on PATH.
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    // The unit graph of README's `cargo test --workspace`: a plain `cargo build` of the binaries
+    // resolves features without dev-dependencies and relinks them (minutes, in CI), while this
+    // is a no-op after that command and builds the same binaries after `cargo test -p e2e`.
     let mut cmd = Command::new(cargo);
-    cmd.args(["build", "--quiet", "--profile"])
+    cmd.args(["test", "--workspace", "--no-run", "--quiet", "--profile"])
         .arg(if profile == "debug" { "dev" } else { profile })
         .arg("--target-dir")
         .arg(target)
-        .args([
-            "-p",
-            "automaton-service",
-            "-p",
-            "actor",
-            "-p",
-            "learner",
-            "--bins",
-        ])
         .current_dir(env!("CARGO_MANIFEST_DIR"));
     let status = cmd.status().map_err(|e| format!("running {cmd:?}: {e}"))?;
     if status.success() {
         Ok(())
     } else {
         Err(format!(
-            "building the service binaries failed ({status}): {cmd:?}; build them with \
+            "building the workspace's binaries failed ({status}): {cmd:?}; build them with \
              `cargo build --release --workspace`, or set PLATO_E2E_NO_BUILD=1 to use those there"
         ))
     }
