@@ -385,25 +385,17 @@ impl Acting<'_> {
                     }
                     old.curriculum().clone()
                 }
-                (None, None) if e > 0 => {
-                    tracing::info!(
-                        actor = cfg.id,
-                        epoch = e,
-                        "the learner has no curriculum state for this actor; it starts afresh"
-                    );
-                    curriculum_from(
-                        &cfg.curriculum,
-                        None,
-                        cfg.seed.wrapping_add(1000 + u64::from(cfg.id)),
-                        cfg.id,
-                    )
+                (s, _) => {
+                    if s.is_none() && e > 0 {
+                        tracing::info!(
+                            actor = cfg.id,
+                            epoch = e,
+                            "the learner has no curriculum state for this actor; it starts afresh"
+                        );
+                    }
+                    let fresh_seed = cfg.seed.wrapping_add(1000 + u64::from(cfg.id));
+                    curriculum_from(&cfg.curriculum, s, fresh_seed, cfg.id)
                 }
-                (s, _) => curriculum_from(
-                    &cfg.curriculum,
-                    s,
-                    cfg.seed.wrapping_add(1000 + u64::from(cfg.id)),
-                    cfg.id,
-                ),
             };
             let mut c = Collector::new(&cfg.env, curriculum, net, cfg.num_envs, seed, cfg.id);
             // The same bytes loaded into the same configuration above.

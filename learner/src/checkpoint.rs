@@ -7,9 +7,8 @@
 //! the original one. A checkpoint is written to a temporary directory and renamed into place,
 //! so a crash mid-write leaves the previous one intact.
 
-use std::path::{Path, PathBuf};
-
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 use proto::CurriculumState;
 use rand_chacha::ChaCha8Rng;

@@ -31,11 +31,8 @@ use std::time::{Duration, Instant};
 
 use actor::{CurriculumConfig, Env};
 use indicatif::{ProgressBar, ProgressStyle};
-use proto::CurriculumState;
-
-use crate::error::LearnerError;
 use proto::wire::{self, Message, Reseed, Weights};
-use proto::{BatchLimits, TrajectoryBatch};
+use proto::{BatchLimits, CurriculumState, TrajectoryBatch};
 use rand::RngCore;
 use transport::zenoh::Wait;
 use transport::zenoh::handlers::FifoChannelHandler;
@@ -46,6 +43,7 @@ use transport::zenoh::sample::Sample;
 use transport::{Keys, Reliable, zenoh};
 
 use crate::checkpoint::{self, Checkpoint, TrainState};
+use crate::error::LearnerError;
 use crate::metrics::{MetricsLog, ResumePoint, Row, plot};
 use crate::ppo::Ppo;
 use crate::setup::net_config_sized;
