@@ -143,6 +143,10 @@ enum Command {
         /// Keep collecting with the newest weights instead of waiting for each version.
         #[arg(long = "async")]
         asynchronous: bool,
+        /// Collect one batch ahead: the next rollout on the previous version while the learner
+        /// updates (for `learner serve --pipelined`).
+        #[arg(long, conflicts_with = "asynchronous")]
+        pipelined: bool,
         /// Episodes per reach-avoid template when the learner asks for an evaluation.
         #[arg(long, default_value_t = 16)]
         eval_episodes: usize,
@@ -209,6 +213,7 @@ fn run(cli: Cli) -> Result<(), String> {
             continuous,
             max_episode_length,
             asynchronous,
+            pipelined,
             eval_episodes,
         } => {
             let props = if continuous {
@@ -231,7 +236,13 @@ fn run(cli: Cli) -> Result<(), String> {
                 num_envs,
                 num_steps,
                 seed,
-                sync: !asynchronous,
+                pacing: if pipelined {
+                    actor::service::Pacing::Pipelined
+                } else if asynchronous {
+                    actor::service::Pacing::Asynchronous
+                } else {
+                    actor::service::Pacing::Synchronous
+                },
                 eval_episodes,
             };
             serve(&connect, cfg)

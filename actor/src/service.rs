@@ -3,8 +3,11 @@
 //! An actor announces itself with a liveliness token (`P/actors/ID`), takes the latest weights
 //! (from the `P/weights` stream, or by asking `P/weights/latest` when it starts or loses
 //! track), collects `num_steps` per environment with them, and publishes the batch on
-//! `P/trajectories/ID` with congestion control Block. In synchronous mode it then waits for
-//! the next version; in asynchronous mode it keeps collecting with the newest weights it has.
+//! `P/trajectories/ID` with congestion control Block. What it collects next is its [`Pacing`]:
+//! synchronous, it waits for the next version; pipelined, it collects one batch ahead (a second
+//! batch on the weights that restarted its episodes, then each next version in turn), so the
+//! learner's update and the rollout run at once; asynchronous, it keeps collecting with the
+//! newest weights it has.
 //!
 //! It survives restarts of the learner: while no weights arrive it retries with backoff and
 //! logs what it waits for; a restarted learner is recognised by its instance id, and its
@@ -44,10 +47,25 @@ pub struct ActorConfig {
     pub num_envs: usize,
     pub num_steps: usize,
     pub seed: u64,
-    /// Wait for new weights after every batch (synchronous PPO).
-    pub sync: bool,
+    /// What the actor collects on after each batch.
+    pub pacing: Pacing,
     /// Episodes per reach-avoid template when the learner asks for an evaluation.
     pub eval_episodes: usize,
+}
+
+/// Which weights an actor's next batch is collected with; the learner must pace its updates
+/// the same way (`learner::training::Pacing`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pacing {
+    /// Each batch on the next version: the rollout waits for the update (synchronous PPO).
+    Synchronous,
+    /// One batch ahead: after the weights that (re)started the episodes, a second batch on the
+    /// same weights, then each next version in turn, so batch k is collected on version k − 1
+    /// while the learner computes version k + 1 from batch k − 1. Policy lag 1, and which
+    /// weights each batch used does not depend on timing (deterministic).
+    Pipelined,
+    /// Keep collecting with the newest weights that arrived.
+    Asynchronous,
 }
 
 /// What an actor did before it stopped.
@@ -269,8 +287,10 @@ impl WeightsInbox {
         None
     }
 
-    /// Waits until weights other than `current` arrive (see [`WeightsInbox::candidate`]),
-    /// retrying with backoff and saying what it waits for. `None` when stopped.
+    /// Waits until weights other than `current` arrive (see [`WeightsInbox::candidate`]):
+    /// listens to the stream, each round longer (backoff), and asks for the latest between
+    /// rounds, saying what it waits for. Weights that arrive on the stream are taken the moment
+    /// they do, however long the wait has been. `None` when stopped.
     fn wait(
         &self,
         session: &zenoh::Session,
@@ -282,11 +302,11 @@ impl WeightsInbox {
         let started = Instant::now();
         let mut last_log = Instant::now();
         loop {
-            if stop.load(Ordering::Relaxed) {
-                return None;
-            }
-            let deadline = Instant::now() + Duration::from_millis(500);
+            let deadline = Instant::now() + Duration::from_millis(500) + backoff.delay();
             while Instant::now() < deadline {
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
                 match self.sub.recv_timeout(Duration::from_millis(100)) {
                     Ok(Some(sample)) => {
                         // In order: each candidate is checked in turn, so one that is refused
@@ -299,9 +319,6 @@ impl WeightsInbox {
                     }
                     Ok(None) => {}
                     Err(_) => return None,
-                }
-                if stop.load(Ordering::Relaxed) {
-                    return None;
                 }
             }
             if let Some(w) = self.ask(session).filter(|w| differs(w, current)) {
@@ -316,7 +333,6 @@ impl WeightsInbox {
                 );
                 last_log = Instant::now();
             }
-            backoff.wait();
         }
     }
 }
@@ -332,6 +348,9 @@ struct Acting<'a> {
     /// (learner instance, version) of the weights in use.
     current: Option<(u64, u64)>,
     epoch: Option<(u64, u64)>,
+    /// The episodes were (re)started on the weights in use and no batch was sent on them yet
+    /// beyond the first: pipelined, the next batch stays on these weights.
+    refill: bool,
 }
 
 impl Acting<'_> {
@@ -402,6 +421,7 @@ impl Acting<'_> {
             c.load_weights(&w.safetensors)
                 .map_err(|e| format!("loading weights v{}: {e}", w.version))?;
             self.collector = Some(c);
+            self.refill = true;
             if let Some(r) = reseed {
                 self.epoch = Some((w.instance, r.epoch));
                 tracing::info!(actor = cfg.id, epoch = r.epoch, "episodes restarted");
@@ -460,6 +480,7 @@ pub fn run_actor(
         collector: None,
         current: None,
         epoch: None,
+        refill: false,
     };
     let eval_env = cfg.env.clone();
     // Waits for weights that apply; `None` when stopped.
@@ -509,13 +530,13 @@ pub fn run_actor(
             .map_err(zenoh("publishing a batch"))?;
         drop(sending);
         tracing::debug!(actor = cfg.id, version, "batch published");
-        evaluate = if cfg.sync {
-            match next(&mut acting) {
+        evaluate = match cfg.pacing {
+            Pacing::Pipelined if std::mem::take(&mut acting.refill) => false,
+            Pacing::Synchronous | Pacing::Pipelined => match next(&mut acting) {
                 Some(e) => e,
                 None => break,
-            }
-        } else {
-            match inbox.drain(session, acting.current) {
+            },
+            Pacing::Asynchronous => match inbox.drain(session, acting.current) {
                 Some(w) => {
                     let sender = claimed_sender(&w);
                     acting.apply(w).unwrap_or_else(|e| {
@@ -524,7 +545,7 @@ pub fn run_actor(
                     })
                 }
                 None => false,
-            }
+            },
         };
     }
     stats.rejected = inbox.refused.borrow().total();

@@ -176,6 +176,11 @@ pub struct TrainConfig {
     /// ln 2 ≈ 0.69, the bounded head's at initialisation).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_std: Option<f32>,
+    /// The embedded run's actors collect the next rollout while the learner updates (policy lag
+    /// 1, deterministic; `learner::training::Pacing::Pipelined`). Off: each rollout waits for the
+    /// update before it (synchronous PPO, as the paper trains).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub pipeline: bool,
 }
 
 fn is_bounded(h: &StdHead) -> bool {
@@ -202,6 +207,7 @@ impl TrainConfig {
             sizes: toml::Table::new(),
             std_head: StdHead::Bounded,
             initial_std: None,
+            pipeline: false,
         }
     }
 

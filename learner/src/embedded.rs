@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use actor::service::{ActorConfig, run_actor};
+use actor::service::{ActorConfig, Pacing, run_actor};
 use actor::{CurriculumConfig, EnvConfig, EnvKind, PropSetConfig, PropSetKind};
 use policy::Method;
 use transport::{ConnectArgs, Keys};
@@ -16,7 +16,7 @@ use transport::{ConnectArgs, Keys};
 use crate::config::TrainConfig;
 use crate::error::LearnerError;
 pub use crate::training::TrainSummary;
-use crate::training::{LearnerOptions, run_learner};
+use crate::training::{self, LearnerOptions, run_learner};
 
 /// What to train and where.
 #[derive(Clone, Debug)]
@@ -65,7 +65,11 @@ pub fn actor_config(opts: &TrainOptions, a: usize) -> ActorConfig {
         num_envs: envs_of(c.ppo.num_envs, actors, a),
         num_steps: c.ppo.num_steps,
         seed: opts.seed,
-        sync: true,
+        pacing: if c.pipeline {
+            Pacing::Pipelined
+        } else {
+            Pacing::Synchronous
+        },
         eval_episodes: opts.eval_episodes,
     }
 }
@@ -99,7 +103,11 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, LearnerError> {
     }
     let learner = LearnerOptions {
         run: opts.clone(),
-        max_lag: 0,
+        pacing: if opts.config.pipeline {
+            training::Pacing::Pipelined
+        } else {
+            training::Pacing::Synchronous
+        },
         batch_timeout: Duration::from_secs(600),
         min_actors: actors,
     };

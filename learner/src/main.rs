@@ -171,6 +171,10 @@ enum Command {
         /// Accept batches up to this many versions old (0: synchronous PPO).
         #[arg(long, default_value_t = 0)]
         max_lag: u64,
+        /// Each update uses one batch per actor collected with the previous version (actors
+        /// started with `actor serve --pipelined`): the rollout overlaps the update.
+        #[arg(long, conflicts_with = "max_lag")]
+        pipelined: bool,
         /// Seconds to wait for an update's batches before going on with those that arrived.
         #[arg(long, default_value_t = 120)]
         batch_timeout: u64,
@@ -269,6 +273,7 @@ fn run(cli: Cli) -> Result<(), String> {
             connect,
             run,
             max_lag,
+            pipelined,
             batch_timeout,
             min_actors,
         } => {
@@ -276,7 +281,11 @@ fn run(cli: Cli) -> Result<(), String> {
             let session = transport::open(&connect).map_err(|e| e.to_string())?;
             let learner = learner::training::LearnerOptions {
                 run: opts,
-                max_lag,
+                pacing: if pipelined {
+                    learner::training::Pacing::Pipelined
+                } else {
+                    learner::training::Pacing::with_max_lag(max_lag)
+                },
                 batch_timeout: std::time::Duration::from_secs(batch_timeout),
                 min_actors,
             };

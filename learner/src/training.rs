@@ -5,10 +5,16 @@
 //! their liveliness tokens (`P/actors/*`) and gathers their batches from
 //! `P/trajectories/*`.
 //!
-//! - **Synchronous** (default): an update uses one batch per live actor, all collected with
-//!   the current weights version. Batches of other versions are dropped and counted. An actor
-//!   that dies (its token disappears) is no longer waited for, and a timeout bounds the wait
-//!   for one that hangs: the update goes on with the batches that arrived.
+//! How updates use batches is the run's [`Pacing`]:
+//! - **Synchronous** (the default of `learner serve`): an update uses one batch per live actor,
+//!   all collected with the current weights version. Batches of other versions are dropped and
+//!   counted. An actor that dies (its token disappears) is no longer waited for, and a timeout
+//!   bounds the wait for one that hangs: the update goes on with the batches that arrived.
+//! - **Pipelined** (`pipeline = true` in the training config, `learner serve --pipelined`): one
+//!   batch per live actor, collected with the previous version (with the version that
+//!   restarted the episodes for the first two updates after a start, resume or checkpoint), so
+//!   the actors' rollout runs while the learner updates. Which batch each update uses does not depend on timing, so a run is
+//!   as deterministic, and `--resume` as exact, as a synchronous one.
 //! - **Asynchronous** (`max_lag > 0`): batches up to `max_lag` versions old are used, older
 //!   ones dropped and counted; an update runs once a full batch's worth has arrived.
 //!
@@ -50,13 +56,48 @@ use crate::setup::net_config_sized;
 use crate::stats::LearnerStats;
 use proto::profile::{self, Phase};
 
+/// Which weights an update's batches may have been collected with; actors must be paced to
+/// match (`actor::service::Pacing`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pacing {
+    /// One batch per live actor, collected with the current version.
+    Synchronous,
+    /// One batch per live actor, collected with the previous version: version k's update uses
+    /// the batches of version k − 1, except right after weights that restarted the episodes
+    /// (version E), whose first two updates both use batches of E.
+    Pipelined,
+    /// A batch's worth of transitions, each batch at most `max_lag` versions old.
+    Asynchronous { max_lag: u64 },
+}
+
+impl Pacing {
+    /// `learner serve --max-lag L`: 0 is synchronous.
+    pub fn with_max_lag(max_lag: u64) -> Pacing {
+        if max_lag == 0 {
+            Pacing::Synchronous
+        } else {
+            Pacing::Asynchronous { max_lag }
+        }
+    }
+
+    /// The oldest version a batch may have been collected with for update `version`, when the
+    /// last restart of the episodes came with version `restart`.
+    fn oldest(self, version: u64, restart: u64) -> u64 {
+        match self {
+            Pacing::Synchronous => version,
+            Pacing::Pipelined => version.saturating_sub(1).max(restart),
+            Pacing::Asynchronous { max_lag } => version.saturating_sub(max_lag),
+        }
+    }
+}
+
 /// What to train and how to coordinate.
 #[derive(Clone, Debug)]
 pub struct LearnerOptions {
     /// The run: environment, method, seed, directory, configuration, evaluation.
     pub run: crate::embedded::TrainOptions,
-    /// Accept batches up to this many versions old (0: synchronous).
-    pub max_lag: u64,
+    /// Which versions an update's batches may come from.
+    pub pacing: Pacing,
     /// Longest wait for an update's batches before going on with those that arrived.
     pub batch_timeout: Duration,
     /// The first synchronous update waits for at least this many actors (the embedded run
@@ -137,21 +178,25 @@ pub fn run_learner(
     let bar = progress_bar(opts.run.progress, total, step);
     let start = Instant::now();
     endpoints.publish(&ppo, Some(reseed), false)?;
-    // The weights under evaluation, kept until their results arrive so the best are saved.
-    let mut evaluating: Option<Evaluation> = None;
+    // The version whose weights last restarted the actors' episodes (pipelined pacing).
+    let mut restart = ppo.version;
+    // Batches that came early for the next update (pipelined pacing).
+    let mut held = Held::default();
+    // The weights under evaluation by version, kept until their results arrive so the best
+    // are saved (pipelined, a result arrives two updates after its request).
+    let mut evaluating: BTreeMap<u64, Evaluation> = BTreeMap::new();
     let mut best = checkpoint::best_eval(&opts.run.out);
     let mut interrupted = false;
     while step < total {
         let t0 = Instant::now();
         let first = update == first_update;
-        let Some(batches) = gather_batches(
-            &intake,
-            ppo.version,
+        let round = Round {
+            version: ppo.version,
+            restart,
             first,
-            stop,
-            &mut stats,
-            &mut curricula,
-        )?
+        };
+        let Some(batches) =
+            gather_batches(&intake, round, stop, &mut stats, &mut curricula, &mut held)?
         else {
             interrupted = true;
             break;
@@ -182,12 +227,21 @@ pub fn run_learner(
                 .map_or(String::new(), |e| format!("  eval {e:.2}"))
         ));
         if let Some(success) = row.eval_success
-            && let Some(e) = evaluating.take()
-            && best.is_none_or(|b| success > b)
+            && let Some(evaluated) = batches
+                .iter()
+                .filter(|b| b.eval_success.is_some())
+                .map(|b| b.policy_version)
+                .max()
         {
-            checkpoint::save_best(&opts.run.out, &e.weights, e.version, e.step, success)
-                .map_err(LearnerError::Checkpoint)?;
-            best = Some(success);
+            let e = evaluating.remove(&evaluated);
+            evaluating.retain(|v, _| *v > evaluated);
+            if let Some(e) = e
+                && best.is_none_or(|b| success > b)
+            {
+                checkpoint::save_best(&opts.run.out, &e.weights, e.version, e.step, success)
+                    .map_err(LearnerError::Checkpoint)?;
+                best = Some(success);
+            }
         }
         let bookkeeping = profile::span(Phase::Bookkeeping);
         log.push(row)
@@ -201,16 +255,18 @@ pub fn run_learner(
         if c.checkpoint_every > 0 && update % c.checkpoint_every as u64 == 0 && step < total {
             save(opts, &ppo, update, step, seconds, &curricula)?;
             reseed = Some(reseed_from(update, &curricula));
+            restart = ppo.version;
         }
         if step < total {
             // Evaluation results come back with the next batches.
             let evaluate = opts.run.eval_every > 0 && update % opts.run.eval_every as u64 == 0;
             if evaluate {
-                evaluating = Some(Evaluation {
+                let e = Evaluation {
                     version: ppo.version,
                     step,
                     weights: ppo.weights(),
-                });
+                };
+                evaluating.insert(e.version, e);
             }
             drop(bookkeeping);
             endpoints.publish(&ppo, reseed, evaluate)?;
@@ -543,23 +599,68 @@ impl<'a> Intake<'a> {
     }
 }
 
-/// Gathers one update's batches for weights `version`, ordered by actor id (so a synchronous
-/// run is deterministic); `None` when `stop` was set. Synchronous: one batch per live actor
-/// (the first update waits for `min_actors`), or those that arrived by the timeout.
-/// Asynchronous: a batch's worth of transitions at most `max_lag` versions old. Every refusal
-/// is counted in `stats`; accepted batches' curriculum states go into `curricula`.
+/// The update whose batches [`gather_batches`] gathers.
+#[derive(Clone, Copy, Debug)]
+struct Round {
+    /// The learner's weights version.
+    version: u64,
+    /// The version whose weights last restarted the actors' episodes.
+    restart: u64,
+    /// The first update of this process: it waits for `min_actors`.
+    first: bool,
+}
+
+/// Batches that arrived for the next update while this one's were gathered (pipelined pacing:
+/// an actor collects its next batch as soon as the previous version arrives), at most one per
+/// actor.
+#[derive(Default)]
+struct Held(BTreeMap<u32, TrajectoryBatch>);
+
+/// Gathers one update's batches, ordered by actor id (so the run is deterministic); `None`
+/// when `stop` was set. Synchronous and pipelined: one batch per live actor (the first update
+/// waits for `min_actors`), or those that arrived by the timeout. Asynchronous: a batch's
+/// worth of transitions at most `max_lag` versions old. Every refusal is counted in `stats`;
+/// accepted batches' curriculum states go into `curricula`.
 fn gather_batches(
     intake: &Intake<'_>,
-    version: u64,
-    first: bool,
+    round: Round,
     stop: &AtomicBool,
     stats: &mut StatsFile,
     curricula: &mut BTreeMap<u32, CurriculumState>,
+    held: &mut Held,
 ) -> Result<Option<Vec<TrajectoryBatch>>, LearnerError> {
     let opts = intake.opts;
+    let version = round.version;
+    let per_actor = !matches!(opts.pacing, Pacing::Asynchronous { .. });
+    let oldest = opts.pacing.oldest(version, round.restart);
     let shared = &intake.endpoints.shared;
     let mut got: BTreeMap<u32, TrajectoryBatch> = BTreeMap::new();
     let mut extra: Vec<TrajectoryBatch> = Vec::new();
+    let mut accept = |batch: TrajectoryBatch,
+                      stats: &mut StatsFile,
+                      got: &mut BTreeMap<u32, TrajectoryBatch>,
+                      extra: &mut Vec<TrajectoryBatch>| {
+        stats.stats.accepted += 1;
+        stats
+            .stats
+            .actor_report(batch.actor_id, &batch.weights_refused);
+        if let Some(cs) = &batch.curriculum {
+            curricula.insert(batch.actor_id, cs.clone());
+        }
+        if per_actor {
+            got.insert(batch.actor_id, batch);
+        } else {
+            extra.push(batch);
+        }
+    };
+    // Those held from the last round are checked again: one may have gone stale since.
+    for (_, batch) in std::mem::take(&mut held.0) {
+        if batch.policy_version >= oldest && batch.policy_version <= version {
+            accept(batch, stats, &mut got, &mut extra);
+        } else {
+            stats.stats.stale += 1;
+        }
+    }
     let deadline = Instant::now() + opts.batch_timeout;
     let mut last_log = Instant::now();
     loop {
@@ -568,8 +669,12 @@ fn gather_batches(
         }
         let alive = shared.alive.lock().map(|a| a.clone()).unwrap_or_default();
         let transitions: usize = got.values().chain(&extra).map(TrajectoryBatch::len).sum();
-        let needed = if first { opts.min_actors.max(1) } else { 1 };
-        let complete = if opts.max_lag == 0 {
+        let needed = if round.first {
+            opts.min_actors.max(1)
+        } else {
+            1
+        };
+        let complete = if per_actor {
             got.len() >= needed && alive.iter().all(|a| got.contains_key(a))
         } else {
             transitions >= intake.want
@@ -627,9 +732,7 @@ fn gather_batches(
             stats.refuse(&sender, reason, &detail);
             continue;
         }
-        let fresh = batch.policy_version.saturating_add(opts.max_lag) >= version
-            && batch.policy_version <= version;
-        if !fresh {
+        if batch.policy_version < oldest || batch.policy_version > version {
             stats.stats.stale += 1;
             tracing::debug!(
                 actor = batch.actor_id,
@@ -638,24 +741,22 @@ fn gather_batches(
             );
             continue;
         }
-        if opts.max_lag == 0 && got.contains_key(&batch.actor_id) {
-            // A synchronous actor sends one batch per version: a second is not its own.
-            let detail = format!("a second batch for version {}", batch.policy_version);
-            stats.refuse(&sender, "duplicate", &detail);
+        if per_actor && let Some(first) = got.get(&batch.actor_id) {
+            // Pipelined, an actor's next batch (on a version at least its first's) may come
+            // before the other actors' batches of this round; otherwise an actor sends one
+            // batch per version, and a second is not its own.
+            let early = opts.pacing == Pacing::Pipelined
+                && batch.policy_version >= first.policy_version
+                && !held.0.contains_key(&batch.actor_id);
+            if early {
+                held.0.insert(batch.actor_id, batch);
+            } else {
+                let detail = format!("a second batch for version {}", batch.policy_version);
+                stats.refuse(&sender, "duplicate", &detail);
+            }
             continue;
         }
-        stats.stats.accepted += 1;
-        stats
-            .stats
-            .actor_report(batch.actor_id, &batch.weights_refused);
-        if let Some(cs) = &batch.curriculum {
-            curricula.insert(batch.actor_id, cs.clone());
-        }
-        if opts.max_lag == 0 {
-            got.insert(batch.actor_id, batch);
-        } else {
-            extra.push(batch);
-        }
+        accept(batch, stats, &mut got, &mut extra);
     }
     Ok(Some(got.into_values().chain(extra).collect()))
 }
@@ -809,6 +910,33 @@ fn is_alive(session: &zenoh::Session, keys: &Keys, shared: &Shared, actor: u32) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The oldest version each pacing takes, against its definition: synchronous only the
+    /// current; pipelined the previous, but never one before the restart; asynchronous
+    /// `max_lag` back.
+    #[test]
+    fn each_pacing_takes_the_versions_it_defines() {
+        for restart in 0..6u64 {
+            for version in restart..restart + 6 {
+                assert_eq!(Pacing::Synchronous.oldest(version, restart), version);
+                let pipelined = Pacing::Pipelined.oldest(version, restart);
+                assert_eq!(
+                    pipelined,
+                    if version > restart {
+                        version - 1
+                    } else {
+                        version
+                    }
+                );
+                for max_lag in 0..4 {
+                    let lag = Pacing::Asynchronous { max_lag }.oldest(version, restart);
+                    assert_eq!(lag, version.saturating_sub(max_lag));
+                }
+            }
+        }
+        assert_eq!(Pacing::with_max_lag(0), Pacing::Synchronous);
+        assert_eq!(Pacing::with_max_lag(3), Pacing::Asynchronous { max_lag: 3 });
+    }
 
     #[test]
     fn one_unfit_curriculum_state_drops_alone() {

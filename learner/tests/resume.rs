@@ -1,10 +1,11 @@
 //! A resumed run continues exactly: a run of 2 updates, extended with `--resume` to 4, gives
 //! the same metrics for updates 3 and 4 and the same final weights as a run of 4 updates in
-//! one go (checkpoints every 2 updates, so both pass a checkpoint boundary at update 2).
+//! one go (checkpoints every 2 updates, so both pass a checkpoint boundary at update 2); for a
+//! synchronous run and for a pipelined one with two actors.
 
 mod common;
 
-use common::{Scratch, small_xyz, xyz_run};
+use common::{Scratch, serial, small_xyz, xyz_run};
 use learner::embedded::train;
 
 fn tensors(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
@@ -18,15 +19,37 @@ fn tensors(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
     v
 }
 
-#[test]
-fn resumed_run_matches_the_uninterrupted_one() {
-    let base = Scratch::new("resume");
+type Rows = Vec<(u64, usize, String)>;
+
+fn rows(r: &learner::embedded::TrainSummary, after: u64) -> Rows {
+    r.history
+        .iter()
+        .filter(|x| x.update > after)
+        .map(|x| {
+            (
+                x.step,
+                x.episodes,
+                format!(
+                    "{:.6} {:.6} {:.6}",
+                    x.success_rate, x.policy_loss, x.value_loss
+                ),
+            )
+        })
+        .collect()
+}
+
+/// Trains 4 updates in one go and 2 + 2 with a resume, checkpointing every 2; asserts that
+/// updates 3 and 4 and the final weights agree, and returns the uninterrupted run.
+fn resume_matches(name: &str, pipeline: bool, actors: usize) -> learner::embedded::TrainSummary {
+    let base = Scratch::new(name);
     let (a, b) = (base.join("a"), base.join("b"));
     let opts = |out: &std::path::Path, resume: bool, updates: u64| {
         let mut config = small_xyz(8, 32, updates);
         config.checkpoint_every = 2;
         config.ppo.minibatch_size = 64;
         config.ppo.epochs = 2;
+        config.pipeline = pipeline;
+        config.num_actors = actors;
         xyz_run(out, 7, config, resume)
     };
     let full = train(&opts(&a, false, 4)).unwrap();
@@ -35,24 +58,38 @@ fn resumed_run_matches_the_uninterrupted_one() {
     assert_eq!(short.updates, 2);
     let resumed = train(&opts(&b, true, 4)).unwrap();
     assert_eq!(resumed.updates, 4);
-    let rows = |r: &learner::embedded::TrainSummary| -> Vec<(u64, usize, String)> {
-        r.history
-            .iter()
-            .filter(|x| x.update > 2)
-            .map(|x| {
-                (
-                    x.step,
-                    x.episodes,
-                    format!(
-                        "{:.6} {:.6} {:.6}",
-                        x.success_rate, x.policy_loss, x.value_loss
-                    ),
-                )
-            })
-            .collect()
-    };
-    assert_eq!(rows(&full), rows(&resumed));
+    assert_eq!(rows(&full, 2), rows(&resumed, 2));
     let wa = std::fs::read(a.join("final.safetensors")).unwrap();
     let wb = std::fs::read(b.join("final.safetensors")).unwrap();
     assert_eq!(tensors(&wa), tensors(&wb));
+    full
+}
+
+#[test]
+fn resumed_run_matches_the_uninterrupted_one() {
+    let _one_at_a_time = serial();
+    let full = resume_matches("resume", false, 1);
+    assert_eq!(full.stale, 0, "a synchronous actor never collects ahead");
+}
+
+/// Pipelined, the actors collect one batch ahead: each actor's batch in flight when the
+/// checkpoint at update 2 restarts the episodes is dropped as stale (one per actor), and the
+/// second update trains on the first version's weights again, so from update 2 on the run
+/// differs from the synchronous one while its first update is the same.
+#[test]
+fn pipelined_resume_matches_the_uninterrupted_one() {
+    let _one_at_a_time = serial();
+    let pipelined = resume_matches("resume-pipelined", true, 2);
+    assert_eq!(
+        pipelined.stale, 2,
+        "one batch in flight per actor at the checkpoint"
+    );
+    let base = Scratch::new("resume-pipelined-sync");
+    let mut config = small_xyz(8, 32, 2);
+    config.ppo.minibatch_size = 64;
+    config.ppo.epochs = 2;
+    config.num_actors = 2;
+    let sync = train(&xyz_run(&base.join("s"), 7, config, false)).unwrap();
+    assert_eq!(rows(&sync, 0)[..1], rows(&pipelined, 0)[..1]);
+    assert_ne!(rows(&sync, 0)[1], rows(&pipelined, 0)[1]);
 }

@@ -1,7 +1,7 @@
 //! The distributed run as real processes on loopback: the automaton service, the learner and
 //! actors, each a separate binary talking zenoh over tcp/127.0.0.1 with free ports.
 //!
-//! - a few updates train end to end;
+//! - a few updates train end to end, synchronous and pipelined;
 //! - `kill -9` of an actor: the learner goes on with the others;
 //! - a restarted learner resumes from its checkpoint at the checkpoint's version;
 //! - a stopped and restarted automaton service: actors wait for it and recover;
@@ -34,6 +34,27 @@ fn trains_a_few_updates() {
     assert_eq!(stats["updates"], 6);
     // Two actors, one batch each per update.
     assert!(stats["accepted"].as_u64().unwrap_or(0) >= 12, "{stats}");
+}
+
+/// `learner serve --pipelined` with two `actor serve --pipelined`: every update takes one
+/// batch per actor, of the previous version (the first two of the starting version), and
+/// none is dropped as stale, since no checkpoint restarts the episodes mid-run.
+#[test]
+fn trains_pipelined() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut c = Cluster::new("pipelined", 6, 0);
+    c.start_automaton();
+    c.start_learner(&["--min-actors", "2", "--pipelined"]);
+    c.start_actor_with(0, &["--pipelined"]);
+    c.start_actor_with(1, &["--pipelined"]);
+    let learner = c.learner.as_mut().expect("learner");
+    let code = learner.wait(LONG);
+    assert_eq!(code, Some(0), "learner did not finish:\n{}", c.logs());
+    assert_eq!(metric_rows(&c.run).len(), 6, "{}", c.logs());
+    let stats = c.stats();
+    assert_eq!(stats["updates"], 6);
+    assert_eq!(stats["accepted"], 12, "{stats}");
+    assert_eq!(stats["stale"], 0, "{stats}");
 }
 
 #[test]

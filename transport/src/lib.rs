@@ -219,8 +219,15 @@ impl Backoff {
 
     /// Sleeps, then lengthens the next wait.
     pub fn wait(&mut self) {
-        std::thread::sleep(self.next);
+        std::thread::sleep(self.delay());
+    }
+
+    /// The current wait, for a caller that waits on something else meanwhile (a channel
+    /// with a timeout); lengthens the next one.
+    pub fn delay(&mut self) -> Duration {
+        let d = self.next;
         self.next = (self.next * 2).min(self.max);
+        d
     }
 }
 
@@ -306,6 +313,13 @@ fn outside_ephemeral_range() -> (u16, u16) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn backoff_doubles_from_100_ms_to_its_cap() {
+        let mut b = Backoff::new(Duration::from_millis(1000));
+        let delays: Vec<u128> = (0..7).map(|_| b.delay().as_millis()).collect();
+        assert_eq!(delays, [100, 200, 400, 800, 1000, 1000, 1000]);
+    }
 
     #[test]
     fn default_config_is_a_quiet_peer() {
