@@ -1,0 +1,240 @@
+//! LDBA sizes on random formulae: the automaton service's real workload, beyond the paper's 69.
+//!
+//! `cargo bench -p automaton-service --bench random` generates `RANDOM_N` formulae (default 400)
+//! from a seeded generator shaped like Spot's `randltl` (4 atoms, tree size 15–30, every LTL
+//! operator at equal priority, atoms at three times that), translates each and prints the total
+//! number of live states, the time per formula and the largest automata. Where Spot's
+//! `ltl2tgba` is on `PATH` (or named by `SPOT_LTL2TGBA`) it also runs `ltl2tgba -D -B` on the
+//! same formulae and prints the ratios; Spot is never needed to build or test.
+//! `RANDOM_SEED` picks another set; `RANDOM_CSV=FILE` writes one row per formula.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+use automaton_service::{Options, translate_ltl};
+use proto::Ltl;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The operators of the generator, each at priority 1 (`randltl`'s default), atoms at 3.
+#[derive(Clone, Copy)]
+enum Op {
+    Not,
+    X,
+    F,
+    G,
+    And,
+    Or,
+    Implies,
+    Equiv,
+    Xor,
+    U,
+    R,
+    W,
+    M,
+}
+
+const UNARY: [Op; 4] = [Op::Not, Op::X, Op::F, Op::G];
+const ALL: [Op; 13] = [
+    Op::Not,
+    Op::X,
+    Op::F,
+    Op::G,
+    Op::And,
+    Op::Or,
+    Op::Implies,
+    Op::Equiv,
+    Op::Xor,
+    Op::U,
+    Op::R,
+    Op::W,
+    Op::M,
+];
+const ATOMS: [&str; 4] = ["a", "b", "c", "d"];
+
+/// A random formula of exactly `size` nodes (a leaf is 1, an operator 1 plus its operands).
+fn random_formula(rng: &mut ChaCha8Rng, size: usize) -> Ltl {
+    if size <= 1 {
+        // Atoms at priority 3 each, true and false at 1.
+        let k = rng.random_range(0..ATOMS.len() * 3 + 2);
+        return match k {
+            k if k < ATOMS.len() * 3 => Ltl::atom(ATOMS[k / 3]),
+            k if k == ATOMS.len() * 3 => Ltl::True,
+            _ => Ltl::False,
+        };
+    }
+    let op = if size == 2 {
+        UNARY[rng.random_range(0..UNARY.len())]
+    } else {
+        ALL[rng.random_range(0..ALL.len())]
+    };
+    let b = Box::new;
+    let unary = |rng: &mut ChaCha8Rng| b(random_formula(rng, size - 1));
+    let binary = |rng: &mut ChaCha8Rng| {
+        let left = rng.random_range(1..size - 1);
+        (
+            b(random_formula(rng, left)),
+            b(random_formula(rng, size - 1 - left)),
+        )
+    };
+    match op {
+        Op::Not => Ltl::Not(unary(rng)),
+        Op::X => Ltl::Next(unary(rng)),
+        Op::F => Ltl::Finally(unary(rng)),
+        Op::G => Ltl::Globally(unary(rng)),
+        Op::And => {
+            let (x, y) = binary(rng);
+            Ltl::And(vec![*x, *y])
+        }
+        Op::Or => {
+            let (x, y) = binary(rng);
+            Ltl::Or(vec![*x, *y])
+        }
+        Op::Implies => {
+            let (x, y) = binary(rng);
+            Ltl::Implies(x, y)
+        }
+        Op::Equiv => {
+            let (x, y) = binary(rng);
+            Ltl::Equiv(x, y)
+        }
+        Op::Xor => {
+            let (x, y) = binary(rng);
+            Ltl::Xor(x, y)
+        }
+        Op::U => {
+            let (x, y) = binary(rng);
+            Ltl::Until(x, y)
+        }
+        Op::R => {
+            let (x, y) = binary(rng);
+            Ltl::Release(x, y)
+        }
+        Op::W => {
+            let (x, y) = binary(rng);
+            Ltl::WeakUntil(x, y)
+        }
+        Op::M => {
+            let (x, y) = binary(rng);
+            Ltl::StrongRelease(x, y)
+        }
+    }
+}
+
+fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+/// Spot's state counts for `ltl2tgba -D -B`, one per formula, or `None` without Spot.
+fn spot_sizes(texts: &[String]) -> Option<Vec<Option<usize>>> {
+    let program = std::env::var("SPOT_LTL2TGBA").unwrap_or_else(|_| "ltl2tgba".into());
+    let mut child = Command::new(&program)
+        .args(["-D", "-B", "-F", "-", "--stats=%s"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .ok()?;
+    let mut stdin = child.stdin.take()?;
+    let input = texts.join("\n") + "\n";
+    std::thread::spawn(move || stdin.write_all(input.as_bytes()));
+    let out = child.wait_with_output().ok()?;
+    let sizes: Vec<Option<usize>> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| l.trim().parse().ok())
+        .collect();
+    (sizes.len() == texts.len()).then_some(sizes)
+}
+
+fn main() {
+    let n: usize = env_or("RANDOM_N", 400);
+    let seed: u64 = env_or("RANDOM_SEED", 1);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let formulas: Vec<Ltl> = (0..n)
+        .map(|_| {
+            let size = rng.random_range(15..=30);
+            random_formula(&mut rng, size)
+        })
+        .collect();
+    let texts: Vec<String> = formulas.iter().map(|f| f.to_string()).collect();
+
+    let mut ours = Vec::with_capacity(n);
+    let mut millis = Vec::with_capacity(n);
+    let mut failed = 0;
+    for (f, text) in formulas.iter().zip(&texts) {
+        let start = Instant::now();
+        let states = match translate_ltl(f, text, &Options::default()) {
+            Ok(a) => Some(a.num_live_states()),
+            Err(e) => {
+                failed += 1;
+                println!("not translated: {text}: {e}");
+                None
+            }
+        };
+        millis.push(start.elapsed().as_secs_f64() * 1e3);
+        ours.push(states);
+    }
+    let spot = spot_sizes(&texts);
+
+    if let Ok(path) = std::env::var("RANDOM_CSV") {
+        let mut csv = String::from("formula,ours,spot_d_b,ms\n");
+        for i in 0..n {
+            let cell = |x: Option<usize>| x.map(|s| s.to_string()).unwrap_or_default();
+            let theirs = spot.as_ref().and_then(|s| s[i]);
+            csv += &format!(
+                "\"{}\",{},{},{:.3}\n",
+                texts[i],
+                cell(ours[i]),
+                cell(theirs),
+                millis[i]
+            );
+        }
+        if let Err(e) = std::fs::write(&path, csv) {
+            eprintln!("cannot write {path}: {e}");
+        }
+    }
+
+    let total: usize = ours.iter().flatten().sum();
+    let mut sorted = millis.clone();
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    println!(
+        "{n} random formulae (seed {seed}, 4 atoms, tree size 15–30): {total} live states in all, \
+         {failed} not translated; translate median {:.3} ms, p99 {:.1} ms, max {:.1} ms",
+        sorted[n / 2],
+        sorted[(n * 99 / 100).min(n - 1)],
+        sorted[n - 1]
+    );
+    let mut largest: Vec<usize> = (0..n).filter(|&i| ours[i].is_some()).collect();
+    largest.sort_by_key(|&i| std::cmp::Reverse(ours[i]));
+    println!("largest:");
+    for &i in largest.iter().take(5) {
+        println!("  {:>5} states  {}", ours[i].unwrap_or(0), texts[i]);
+    }
+    let Some(spot) = spot else {
+        println!("(Spot's ltl2tgba not found: no comparison)");
+        return;
+    };
+    let both: Vec<(usize, usize, usize)> = (0..n)
+        .filter_map(|i| Some((i, ours[i]?, spot[i]?)))
+        .collect();
+    let (mine, theirs): (usize, usize) = both
+        .iter()
+        .fold((0, 0), |(a, b), &(_, x, y)| (a + x, b + y));
+    let larger = both.iter().filter(|&&(_, x, y)| x > y).count();
+    let smaller = both.iter().filter(|&&(_, x, y)| x < y).count();
+    println!(
+        "against ltl2tgba -D -B on {} formulae: {mine} states vs {theirs} ({:.3}×); larger on {larger}, smaller on {smaller}",
+        both.len(),
+        mine as f64 / theirs.max(1) as f64
+    );
+    let mut worst = both.clone();
+    worst.sort_by(|a, b| (b.1 * a.2).cmp(&(a.1 * b.2)));
+    println!("worst ratios:");
+    for &(i, x, y) in worst.iter().take(5) {
+        println!("  {x:>5} vs {y:>4}  {}", texts[i]);
+    }
+}
