@@ -6,7 +6,8 @@
 //! number of live states, the time per formula and the largest automata. Where Spot's
 //! `ltl2tgba` is on `PATH` (or named by `SPOT_LTL2TGBA`) it also runs `ltl2tgba -D -B` on the
 //! same formulae and prints the ratios; Spot is never needed to build or test.
-//! `RANDOM_SEED` picks another set; `RANDOM_CSV=FILE` writes one row per formula.
+//! `RANDOM_SEED` picks another set; `RANDOM_CSV=FILE` writes one row per formula;
+//! `RANDOM_UNSIMPLIFIED=1` translates without the formula rewrites, for comparison.
 
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -167,7 +168,11 @@ fn main() {
     let mut failed = 0;
     for (f, text) in formulas.iter().zip(&texts) {
         let start = Instant::now();
-        let states = match translate_ltl(f, text, &Options::default()) {
+        let options = Options {
+            unsimplified: std::env::var_os("RANDOM_UNSIMPLIFIED").is_some(),
+            ..Options::default()
+        };
+        let states = match translate_ltl(f, text, &options) {
             Ok(a) => Some(a.num_live_states()),
             Err(e) => {
                 failed += 1;

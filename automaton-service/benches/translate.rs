@@ -39,8 +39,15 @@ fn main() {
     let mut translate_ms = Vec::new();
     let mut seq_ms = Vec::new();
     println!(
-        "{:<7} {:>6} {:>9} {:>6} {:>12} {:>16} {:>14}",
-        "formula", "states", "rabinizer", "eps", "translate ms", "sequences ms/st", "rabinizer ms"
+        "{:<7} {:>6} {:>11} {:>9} {:>6} {:>12} {:>16} {:>14}",
+        "formula",
+        "states",
+        "unsimplified",
+        "rabinizer",
+        "eps",
+        "translate ms",
+        "sequences ms/st",
+        "rabinizer ms"
     );
     for spec in &specs {
         let mut t = Vec::with_capacity(reps);
@@ -64,10 +71,16 @@ fn main() {
         }
         let (tm, sm) = (median(t), median(s));
         let (rs, rt) = rabinizer(&spec.name);
+        let unsimplified = Options {
+            unsimplified: true,
+            ..Options::default()
+        };
+        let raw = translate(&spec.formula, &unsimplified).expect("translates");
         println!(
-            "{:<7} {:>6} {:>9} {:>6} {:>12.3} {:>16.4} {:>14.0}",
+            "{:<7} {:>6} {:>11} {:>9} {:>6} {:>12.3} {:>16.4} {:>14.0}",
             spec.name,
             ldba.num_live_states(),
+            raw.num_live_states(),
             rs,
             ldba.num_epsilon(),
             tm,

@@ -29,6 +29,9 @@ pub struct Options {
     pub limits: Limits,
     /// The time, memory and cancellation the translation runs under (default: unlimited).
     pub meter: Meter,
+    /// Translate the formula as written, without the rewrites of [`crate::simplify`] (for
+    /// comparison; the default simplifies).
+    pub unsimplified: bool,
 }
 
 impl Options {
@@ -296,7 +299,10 @@ pub fn translate(formula: &str, options: &Options) -> Result<Ldba, Error> {
 pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, Error> {
     metered(|| {
         let mut arena = Arena::new();
-        let phi = arena.from_ltl(ltl, false);
+        let mut phi = arena.from_ltl(ltl, false);
+        if !options.unsimplified {
+            phi = crate::simplify::simplify(&mut arena, phi);
+        }
         let mut tr = Translator::new(arena, options.limits);
         tr.bdd.set_meter(options.meter.clone());
         let care = care_set(&mut tr.bdd, &tr.arena.atoms, &options.constraints)

@@ -3,6 +3,8 @@
 //! The crate is both the library that actors and the learner link and the `automaton-service`
 //! binary (a CLI and a zenoh query service). Modules, in pipeline order:
 //! - [`formula`]: NNF formulae, hash-consed;
+//! - [`simplify`]: language-preserving rewrites before translation (eventualities, syntactic
+//!   implication, `F`/`G` merging);
 //! - [`bdd`]: the BDDs that make states canonical up to propositional equivalence;
 //! - [`ldba`]: the SEJK16/EKS20 construction, a file per part: `initial` (after-function,
 //!   unfolding), `jumps` (G-set guesses), `accepting` (breakpoints), `portfolio`;
@@ -37,6 +39,7 @@ pub mod output;
 pub mod semantics;
 pub mod sequences;
 pub mod service;
+pub mod simplify;
 
 pub use automaton::{
     Component, Edge, Error, Ldba, Options, OutsideAlphabet, State, Step, translate, translate_ltl,

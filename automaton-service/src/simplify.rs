@@ -1,0 +1,458 @@
+//! Language-preserving LTL rewrites applied before translation, so that the construction sees
+//! fewer and smaller subformulae (fewer G-sets to guess, fewer states to tell apart).
+//!
+//! The rules are those of the translators' literature, each sound on every word:
+//! - pure eventualities and universalities (Etessami & Holzmann 2000, §4): `F e ≡ e`,
+//!   `G u ≡ u`, `φ U e ≡ e`, `φ R u ≡ u`, and `X f ≡ f` for `f` both;
+//! - syntactic implication (Somenzi & Bloem 2000, §4.1, Table 1): a conjunct implied by another
+//!   goes, a disjunct implying another goes, contradictory conjuncts give `ff`, and the
+//!   binary temporal operators collapse when one side implies the other;
+//! - `F`/`G` merging (Spot's `tl_simplifier` basics): `G a ∧ G b ≡ G (a ∧ b)`,
+//!   `F a ∨ F b ≡ F (a ∨ b)`, `F G a ∧ F G b ≡ F G (a ∧ b)`, `G F a ∨ G F b ≡ G F (a ∨ b)`.
+//!
+//! Every rule has an exact-semantics test (`tests/simplify.rs`) on random lasso words.
+
+use rustc_hash::FxHashMap;
+
+use crate::formula::{Arena, FF, FormulaId, Node, TT};
+
+/// How many bottom-up rounds at most: each round can enable rules above it.
+const ROUNDS: usize = 4;
+
+/// Pairs `implies` may examine per formula before it answers "not shown" (keeps the pass linear
+/// in practice on formulae with many shared subterms).
+const IMPLIES_BUDGET: usize = 20_000;
+
+/// `f` rewritten by the rules above: the same language.
+pub fn simplify(arena: &mut Arena, f: FormulaId) -> FormulaId {
+    let mut s = Simplifier {
+        arena,
+        memo: FxHashMap::default(),
+        implies: FxHashMap::default(),
+        budget: IMPLIES_BUDGET,
+    };
+    let mut f = f;
+    for _ in 0..ROUNDS {
+        s.memo.clear();
+        let g = s.rewrite(f);
+        if g == f {
+            break;
+        }
+        f = g;
+    }
+    f
+}
+
+/// `F f ≡ f` syntactically (Etessami & Holzmann's pure eventualities).
+pub fn is_eventual(arena: &Arena, f: FormulaId) -> bool {
+    match arena.node(f) {
+        Node::Tt | Node::Ff | Node::Fin(_) => true,
+        Node::Lit { .. } => false,
+        Node::Glob(g) | Node::X(g) => is_eventual(arena, *g),
+        Node::And(xs) | Node::Or(xs) => xs.iter().all(|&x| is_eventual(arena, x)),
+        // φ U e ≡ e
+        Node::U(_, b) => is_eventual(arena, *b),
+        // φ M ψ ≡ ψ U (φ ∧ ψ), ≡ φ ∧ ψ when both are eventual
+        Node::M(a, b) => is_eventual(arena, *a) && is_eventual(arena, *b),
+        Node::R(..) | Node::W(..) => false,
+    }
+}
+
+/// `G f ≡ f` syntactically (pure universalities).
+pub fn is_universal(arena: &Arena, f: FormulaId) -> bool {
+    match arena.node(f) {
+        Node::Tt | Node::Ff | Node::Glob(_) => true,
+        Node::Lit { .. } => false,
+        Node::Fin(g) | Node::X(g) => is_universal(arena, *g),
+        Node::And(xs) | Node::Or(xs) => xs.iter().all(|&x| is_universal(arena, x)),
+        // φ R u ≡ u
+        Node::R(_, b) => is_universal(arena, *b),
+        // φ W ψ ≡ ψ R (φ ∨ ψ), ≡ φ ∨ ψ when both are universal
+        Node::W(a, b) => is_universal(arena, *a) && is_universal(arena, *b),
+        Node::U(..) | Node::M(..) => false,
+    }
+}
+
+/// The NNF of `¬f` (the dual of every operator).
+pub fn negation(arena: &mut Arena, f: FormulaId) -> FormulaId {
+    match arena.node(f).clone() {
+        Node::Tt => FF,
+        Node::Ff => TT,
+        Node::Lit { atom, positive } => arena.lit(atom, !positive),
+        Node::And(xs) => {
+            let ys: Vec<FormulaId> = xs.iter().map(|&x| negation(arena, x)).collect();
+            arena.or(ys)
+        }
+        Node::Or(xs) => {
+            let ys: Vec<FormulaId> = xs.iter().map(|&x| negation(arena, x)).collect();
+            arena.and(ys)
+        }
+        Node::X(a) => {
+            let x = negation(arena, a);
+            arena.next(x)
+        }
+        Node::Fin(a) => {
+            let x = negation(arena, a);
+            arena.globally(x)
+        }
+        Node::Glob(a) => {
+            let x = negation(arena, a);
+            arena.finally(x)
+        }
+        Node::U(a, b) => {
+            let (x, y) = (negation(arena, a), negation(arena, b));
+            arena.release(x, y)
+        }
+        Node::R(a, b) => {
+            let (x, y) = (negation(arena, a), negation(arena, b));
+            arena.until(x, y)
+        }
+        // ¬(a W b) = ¬a M ¬b, ¬(a M b) = ¬a W ¬b
+        Node::W(a, b) => {
+            let (x, y) = (negation(arena, a), negation(arena, b));
+            arena.strong_release(x, y)
+        }
+        Node::M(a, b) => {
+            let (x, y) = (negation(arena, a), negation(arena, b));
+            arena.weak_until(x, y)
+        }
+    }
+}
+
+struct Simplifier<'a> {
+    arena: &'a mut Arena,
+    memo: FxHashMap<FormulaId, FormulaId>,
+    implies: FxHashMap<(FormulaId, FormulaId), bool>,
+    budget: usize,
+}
+
+impl Simplifier<'_> {
+    fn eventual(&self, f: FormulaId) -> bool {
+        is_eventual(self.arena, f)
+    }
+
+    fn universal(&self, f: FormulaId) -> bool {
+        is_universal(self.arena, f)
+    }
+
+    /// One bottom-up round: children first, then the rules at the node.
+    fn rewrite(&mut self, f: FormulaId) -> FormulaId {
+        if let Some(&g) = self.memo.get(&f) {
+            return g;
+        }
+        let node = self.arena.node(f).clone();
+        let kids: Vec<FormulaId> = self
+            .arena
+            .children(f)
+            .into_iter()
+            .map(|k| self.rewrite(k))
+            .collect();
+        let g = self.at_node(&node, &kids);
+        self.memo.insert(f, g);
+        g
+    }
+
+    fn at_node(&mut self, node: &Node, kids: &[FormulaId]) -> FormulaId {
+        match node {
+            Node::Tt | Node::Ff | Node::Lit { .. } => self.arena.rebuild(node, kids),
+            Node::X(_) => {
+                let a = kids[0];
+                // X f ≡ f for f both eventual and universal (suffix- and prefix-closed).
+                if self.eventual(a) && self.universal(a) {
+                    a
+                } else {
+                    self.arena.next(a)
+                }
+            }
+            // F e ≡ e
+            Node::Fin(_) if self.eventual(kids[0]) => kids[0],
+            // G u ≡ u
+            Node::Glob(_) if self.universal(kids[0]) => kids[0],
+            Node::Fin(_) | Node::Glob(_) => self.arena.rebuild(node, kids),
+            Node::And(_) => self.conjunction(kids),
+            Node::Or(_) => self.disjunction(kids),
+            Node::U(..) => {
+                let (a, b) = (kids[0], kids[1]);
+                // φ U e ≡ e; a ⇒ b gives a U b ≡ b
+                if self.eventual(b) || self.implies(a, b) {
+                    b
+                } else {
+                    self.arena.until(a, b)
+                }
+            }
+            Node::W(..) => {
+                let (a, b) = (kids[0], kids[1]);
+                if self.implies(a, b) {
+                    b
+                } else if self.universal(a) && self.universal(b) {
+                    self.arena.or([a, b])
+                } else {
+                    self.arena.weak_until(a, b)
+                }
+            }
+            Node::R(..) => {
+                let (a, b) = (kids[0], kids[1]);
+                // φ R u ≡ u; b ⇒ a gives a R b ≡ b
+                if self.universal(b) || self.implies(b, a) {
+                    b
+                } else {
+                    self.arena.release(a, b)
+                }
+            }
+            Node::M(..) => {
+                let (a, b) = (kids[0], kids[1]);
+                if self.implies(b, a) {
+                    b
+                } else if self.eventual(a) && self.eventual(b) {
+                    self.arena.and([a, b])
+                } else {
+                    self.arena.strong_release(a, b)
+                }
+            }
+        }
+    }
+
+    /// `∧` of `xs`: `G`s and `F G`s merged, implied conjuncts dropped, `ff` on a contradiction.
+    fn conjunction(&mut self, xs: &[FormulaId]) -> FormulaId {
+        let flat = self.arena.and(xs.iter().copied());
+        let xs: Vec<FormulaId> = match self.arena.node(flat) {
+            Node::And(ys) => ys.to_vec(),
+            _ => return flat,
+        };
+        let (mut gs, mut fgs, mut rest) = (Vec::new(), Vec::new(), Vec::new());
+        for x in xs {
+            match *self.arena.node(x) {
+                Node::Glob(a) => gs.push(a),
+                Node::Fin(b) if matches!(self.arena.node(b), Node::Glob(_)) => {
+                    if let Node::Glob(a) = *self.arena.node(b) {
+                        fgs.push(a);
+                    }
+                }
+                _ => rest.push(x),
+            }
+        }
+        // G a ∧ G b ≡ G (a ∧ b); F G a ∧ F G b ≡ F G (a ∧ b)
+        if gs.len() > 1 {
+            let a = self.conjunction(&gs);
+            rest.push(self.arena.globally(a));
+        } else {
+            rest.extend(gs.into_iter().map(|a| self.arena.globally(a)));
+        }
+        if fgs.len() > 1 {
+            let a = self.conjunction(&fgs);
+            let g = self.arena.globally(a);
+            rest.push(self.arena.finally(g));
+        } else {
+            for a in fgs {
+                let g = self.arena.globally(a);
+                rest.push(self.arena.finally(g));
+            }
+        }
+        let rest = self.drop_implied(rest, true);
+        for i in 0..rest.len() {
+            let not_i = negation(self.arena, rest[i]);
+            for (j, &y) in rest.iter().enumerate() {
+                if i != j && self.implies(y, not_i) {
+                    return FF;
+                }
+            }
+        }
+        self.arena.and(rest)
+    }
+
+    /// `∨` of `xs`: `F`s and `G F`s merged, disjuncts implying others dropped, `tt` on a
+    /// tautology.
+    fn disjunction(&mut self, xs: &[FormulaId]) -> FormulaId {
+        let flat = self.arena.or(xs.iter().copied());
+        let xs: Vec<FormulaId> = match self.arena.node(flat) {
+            Node::Or(ys) => ys.to_vec(),
+            _ => return flat,
+        };
+        let (mut fs, mut gfs, mut rest) = (Vec::new(), Vec::new(), Vec::new());
+        for x in xs {
+            match *self.arena.node(x) {
+                Node::Fin(a) => fs.push(a),
+                Node::Glob(b) if matches!(self.arena.node(b), Node::Fin(_)) => {
+                    if let Node::Fin(a) = *self.arena.node(b) {
+                        gfs.push(a);
+                    }
+                }
+                _ => rest.push(x),
+            }
+        }
+        // F a ∨ F b ≡ F (a ∨ b); G F a ∨ G F b ≡ G F (a ∨ b)
+        if fs.len() > 1 {
+            let a = self.disjunction(&fs);
+            rest.push(self.arena.finally(a));
+        } else {
+            rest.extend(fs.into_iter().map(|a| self.arena.finally(a)));
+        }
+        if gfs.len() > 1 {
+            let a = self.disjunction(&gfs);
+            let f = self.arena.finally(a);
+            rest.push(self.arena.globally(f));
+        } else {
+            for a in gfs {
+                let f = self.arena.finally(a);
+                rest.push(self.arena.globally(f));
+            }
+        }
+        let rest = self.drop_implied(rest, false);
+        for i in 0..rest.len() {
+            let not_i = negation(self.arena, rest[i]);
+            for (j, &y) in rest.iter().enumerate() {
+                if i != j && self.implies(not_i, y) {
+                    return TT;
+                }
+            }
+        }
+        self.arena.or(rest)
+    }
+
+    /// In a conjunction, drops each member another member implies; in a disjunction, each
+    /// member that implies another. Of two equivalent members the first stays.
+    fn drop_implied(&mut self, xs: Vec<FormulaId>, conjunction: bool) -> Vec<FormulaId> {
+        let mut keep = vec![true; xs.len()];
+        for i in 0..xs.len() {
+            for j in 0..xs.len() {
+                if i == j || !keep[j] || !keep[i] {
+                    continue;
+                }
+                let redundant = if conjunction {
+                    self.implies(xs[j], xs[i])
+                } else {
+                    self.implies(xs[i], xs[j])
+                };
+                if redundant {
+                    keep[i] = false;
+                }
+            }
+        }
+        xs.into_iter()
+            .zip(keep)
+            .filter_map(|(x, k)| k.then_some(x))
+            .collect()
+    }
+
+    /// Whether `f ⇒ g` follows syntactically (Somenzi & Bloem 2000, Table 1, with the monotone
+    /// cases of each operator). Sound, not complete: `false` means "not shown".
+    fn implies(&mut self, f: FormulaId, g: FormulaId) -> bool {
+        if f == g || g == TT || f == FF {
+            return true;
+        }
+        if g == FF || f == TT {
+            return false;
+        }
+        if let Some(&known) = self.implies.get(&(f, g)) {
+            return known;
+        }
+        if self.budget == 0 {
+            return false;
+        }
+        self.budget -= 1;
+        let answer = self.implies_uncached(f, g);
+        self.implies.insert((f, g), answer);
+        answer
+    }
+
+    fn implies_uncached(&mut self, f: FormulaId, g: FormulaId) -> bool {
+        let (nf, ng) = (self.arena.node(f).clone(), self.arena.node(g).clone());
+        // The right side first: conjunctions need every member, disjunctions one.
+        match &ng {
+            Node::And(gs) => return gs.iter().all(|&x| self.implies(f, x)),
+            Node::Or(gs) if gs.iter().any(|&x| self.implies(f, x)) => return true,
+            _ => {}
+        }
+        match &nf {
+            Node::Or(fs) => return fs.iter().all(|&x| self.implies(x, g)),
+            Node::And(fs) if fs.iter().any(|&x| self.implies(x, g)) => return true,
+            _ => {}
+        }
+        match (&nf, &ng) {
+            // Same operator: every operator is monotone in each argument.
+            (Node::X(a), Node::X(b))
+            | (Node::Fin(a), Node::Fin(b))
+            | (Node::Glob(a), Node::Glob(b))
+                if self.implies(*a, *b) =>
+            {
+                return true;
+            }
+            (Node::U(a1, b1), Node::U(a2, b2))
+            | (Node::W(a1, b1), Node::W(a2, b2))
+            | (Node::R(a1, b1), Node::R(a2, b2))
+            | (Node::M(a1, b1), Node::M(a2, b2))
+                if self.implies(*a1, *a2) && self.implies(*b1, *b2) =>
+            {
+                return true;
+            }
+            // a U b ⇒ a W b; b M a ⇒ ... (strong forms imply weak ones)
+            (Node::U(a1, b1), Node::W(a2, b2)) | (Node::M(a1, b1), Node::R(a2, b2))
+                if self.implies(*a1, *a2) && self.implies(*b1, *b2) =>
+            {
+                return true;
+            }
+            _ => {}
+        }
+        // Weakening the right side: f ⇒ ψ gives f ⇒ F ψ, f ⇒ φ U ψ, f ⇒ φ W ψ.
+        match ng {
+            Node::Fin(b) | Node::U(_, b) | Node::W(_, b) if self.implies(f, b) => return true,
+            // f ⇒ a and f ⇒ b give f ⇒ a ∧ b at the first position, which satisfies a R b
+            // and a M b.
+            Node::R(a, b) | Node::M(a, b) if self.implies(f, a) && self.implies(f, b) => {
+                return true;
+            }
+            // f ≡ G f ⇒ G ψ when f ⇒ ψ
+            Node::Glob(b) if self.universal(f) && self.implies(f, b) => return true,
+            // f ⇒ φ and f universal: f ⇒ G φ ⇒ φ W ψ
+            Node::W(a, _) if self.universal(f) && self.implies(f, a) => return true,
+            // f ⇒ ψ and f universal: f ⇒ G ψ ⇒ φ R ψ
+            Node::R(_, b) if self.universal(f) && self.implies(f, b) => return true,
+            _ => {}
+        }
+        // Strengthening the left side: what f asserts at the first position.
+        match nf {
+            // G φ ⇒ φ
+            Node::Glob(a) if self.implies(a, g) => true,
+            // φ U ψ and φ W ψ ⇒ φ ∨ ψ
+            Node::U(a, b) | Node::W(a, b) => self.implies(a, g) && self.implies(b, g),
+            // φ R ψ and φ M ψ ⇒ ψ
+            Node::R(_, b) | Node::M(_, b) if self.implies(b, g) => true,
+            // F φ ⇒ F g ≡ g when φ ⇒ g and g is eventual
+            Node::Fin(a) => self.eventual(g) && self.implies(a, g),
+            _ => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proto::parse_ltl;
+
+    fn simplified(text: &str) -> String {
+        let mut arena = Arena::new();
+        let f = arena.from_ltl(&parse_ltl(text).unwrap(), false);
+        let g = simplify(&mut arena, f);
+        arena.display(g).to_string()
+    }
+
+    #[test]
+    fn the_rules_fire_on_their_textbook_cases() {
+        for (input, want) in [
+            ("F G F a", "G F a"),
+            ("b U F a", "F a"),
+            ("b R G a", "G a"),
+            ("X G F a", "G F a"),
+            ("a & F a", "a"),
+            ("a | F a", "F a"),
+            ("G a & G b", "G (a & b)"),
+            ("F a | F b", "F (a | b)"),
+            ("a & G !a", "false"),
+            ("a | F !a", "true"),
+            ("(a & b) U a", "a"),
+            ("G a & a", "G a"),
+        ] {
+            assert_eq!(simplified(input), want, "{input}");
+        }
+    }
+}
