@@ -169,8 +169,8 @@ impl Simplifier<'_> {
             // G u ≡ u
             Node::Glob(_) if self.universal(kids[0]) => kids[0],
             Node::Fin(_) | Node::Glob(_) => self.arena.rebuild(node, kids),
-            Node::And(_) => self.conjunction(kids),
-            Node::Or(_) => self.disjunction(kids),
+            Node::And(_) => self.junction(kids, true),
+            Node::Or(_) => self.junction(kids, false),
             Node::U(..) => {
                 let (a, b) = (kids[0], kids[1]);
                 // φ U e ≡ e; a ⇒ b gives a U b ≡ b
@@ -212,101 +212,82 @@ impl Simplifier<'_> {
         }
     }
 
-    /// `∧` of `xs`: `G`s and `F G`s merged, implied conjuncts dropped, `ff` on a contradiction.
-    fn conjunction(&mut self, xs: &[FormulaId]) -> FormulaId {
-        let flat = self.arena.and(xs.iter().copied());
-        let xs: Vec<FormulaId> = match self.arena.node(flat) {
-            Node::And(ys) => ys.to_vec(),
+    /// `∧` (`conjunction`) or `∨` of `xs`: for `∧`, `G`s and `F G`s merged, implied conjuncts
+    /// dropped, `ff` on a contradiction; for `∨` the duals (`F`s and `G F`s, disjuncts implying
+    /// others, `tt` on a tautology).
+    fn junction(&mut self, xs: &[FormulaId], conjunction: bool) -> FormulaId {
+        let flat = if conjunction {
+            self.arena.and(xs.iter().copied())
+        } else {
+            self.arena.or(xs.iter().copied())
+        };
+        let xs: Vec<FormulaId> = match (self.arena.node(flat), conjunction) {
+            (Node::And(ys), true) | (Node::Or(ys), false) => ys.to_vec(),
             _ => return flat,
         };
-        let (mut gs, mut fgs, mut rest) = (Vec::new(), Vec::new(), Vec::new());
+        // ∧ merges `G a` (outer) and `F G a` (nested); ∨ merges `F a` and `G F a`.
+        let (mut outer, mut nested, mut rest) = (Vec::new(), Vec::new(), Vec::new());
         for x in xs {
-            match *self.arena.node(x) {
-                Node::Glob(a) => gs.push(a),
-                Node::Fin(b) if matches!(self.arena.node(b), Node::Glob(_)) => {
-                    if let Node::Glob(a) = *self.arena.node(b) {
-                        fgs.push(a);
+            match (self.arena.node(x), conjunction) {
+                (&Node::Glob(a), true) | (&Node::Fin(a), false) => outer.push(a),
+                (&Node::Fin(b), true) | (&Node::Glob(b), false) => {
+                    match (self.arena.node(b), conjunction) {
+                        (&Node::Glob(a), true) | (&Node::Fin(a), false) => nested.push(a),
+                        _ => rest.push(x),
                     }
                 }
                 _ => rest.push(x),
             }
         }
-        // G a ∧ G b ≡ G (a ∧ b); F G a ∧ F G b ≡ F G (a ∧ b)
-        if gs.len() > 1 {
-            let a = self.conjunction(&gs);
-            rest.push(self.arena.globally(a));
-        } else {
-            rest.extend(gs.into_iter().map(|a| self.arena.globally(a)));
-        }
-        if fgs.len() > 1 {
-            let a = self.conjunction(&fgs);
-            let g = self.arena.globally(a);
-            rest.push(self.arena.finally(g));
-        } else {
-            for a in fgs {
-                let g = self.arena.globally(a);
-                rest.push(self.arena.finally(g));
-            }
-        }
-        let rest = self.drop_implied(rest, true);
-        for i in 0..rest.len() {
-            let not_i = negation(self.arena, rest[i]);
-            for (j, &y) in rest.iter().enumerate() {
-                if i != j && self.implies(y, not_i) {
-                    return FF;
+        // G a ∧ G b ≡ G (a ∧ b), F G a ∧ F G b ≡ F G (a ∧ b); F a ∨ F b ≡ F (a ∨ b),
+        // G F a ∨ G F b ≡ G F (a ∨ b).
+        for (group, is_nested) in [(outer, false), (nested, true)] {
+            if group.len() > 1 {
+                let a = self.junction(&group, conjunction);
+                rest.push(self.wrap(a, conjunction, is_nested));
+            } else {
+                for a in group {
+                    rest.push(self.wrap(a, conjunction, is_nested));
                 }
             }
         }
-        self.arena.and(rest)
+        let rest = self.drop_implied(rest, conjunction);
+        // x ∧ y ≡ ff when y ⇒ ¬x; x ∨ y ≡ tt when ¬x ⇒ y.
+        for i in 0..rest.len() {
+            let not_i = negation(self.arena, rest[i]);
+            for (j, &y) in rest.iter().enumerate() {
+                let decided = if conjunction {
+                    self.implies(y, not_i)
+                } else {
+                    self.implies(not_i, y)
+                };
+                if i != j && decided {
+                    return if conjunction { FF } else { TT };
+                }
+            }
+        }
+        if conjunction {
+            self.arena.and(rest)
+        } else {
+            self.arena.or(rest)
+        }
     }
 
-    /// `∨` of `xs`: `F`s and `G F`s merged, disjuncts implying others dropped, `tt` on a
-    /// tautology.
-    fn disjunction(&mut self, xs: &[FormulaId]) -> FormulaId {
-        let flat = self.arena.or(xs.iter().copied());
-        let xs: Vec<FormulaId> = match self.arena.node(flat) {
-            Node::Or(ys) => ys.to_vec(),
-            _ => return flat,
-        };
-        let (mut fs, mut gfs, mut rest) = (Vec::new(), Vec::new(), Vec::new());
-        for x in xs {
-            match *self.arena.node(x) {
-                Node::Fin(a) => fs.push(a),
-                Node::Glob(b) if matches!(self.arena.node(b), Node::Fin(_)) => {
-                    if let Node::Fin(a) = *self.arena.node(b) {
-                        gfs.push(a);
-                    }
-                }
-                _ => rest.push(x),
+    /// The merged member of [`Self::junction`]: `G a` or `F G a` in a conjunction, `F a` or
+    /// `G F a` in a disjunction.
+    fn wrap(&mut self, a: FormulaId, conjunction: bool, nested: bool) -> FormulaId {
+        match (conjunction, nested) {
+            (true, false) => self.arena.globally(a),
+            (false, false) => self.arena.finally(a),
+            (true, true) => {
+                let g = self.arena.globally(a);
+                self.arena.finally(g)
             }
-        }
-        // F a ∨ F b ≡ F (a ∨ b); G F a ∨ G F b ≡ G F (a ∨ b)
-        if fs.len() > 1 {
-            let a = self.disjunction(&fs);
-            rest.push(self.arena.finally(a));
-        } else {
-            rest.extend(fs.into_iter().map(|a| self.arena.finally(a)));
-        }
-        if gfs.len() > 1 {
-            let a = self.disjunction(&gfs);
-            let f = self.arena.finally(a);
-            rest.push(self.arena.globally(f));
-        } else {
-            for a in gfs {
+            (false, true) => {
                 let f = self.arena.finally(a);
-                rest.push(self.arena.globally(f));
+                self.arena.globally(f)
             }
         }
-        let rest = self.drop_implied(rest, false);
-        for i in 0..rest.len() {
-            let not_i = negation(self.arena, rest[i]);
-            for (j, &y) in rest.iter().enumerate() {
-                if i != j && self.implies(not_i, y) {
-                    return TT;
-                }
-            }
-        }
-        self.arena.or(rest)
     }
 
     /// In a conjunction, drops each member another member implies; in a disjunction, each
