@@ -84,41 +84,19 @@ fn random_formula(rng: &mut ChaCha8Rng, size: usize) -> Ltl {
         Op::X => Ltl::Next(unary(rng)),
         Op::F => Ltl::Finally(unary(rng)),
         Op::G => Ltl::Globally(unary(rng)),
-        Op::And => {
+        _ => {
             let (x, y) = binary(rng);
-            Ltl::And(vec![*x, *y])
-        }
-        Op::Or => {
-            let (x, y) = binary(rng);
-            Ltl::Or(vec![*x, *y])
-        }
-        Op::Implies => {
-            let (x, y) = binary(rng);
-            Ltl::Implies(x, y)
-        }
-        Op::Equiv => {
-            let (x, y) = binary(rng);
-            Ltl::Equiv(x, y)
-        }
-        Op::Xor => {
-            let (x, y) = binary(rng);
-            Ltl::Xor(x, y)
-        }
-        Op::U => {
-            let (x, y) = binary(rng);
-            Ltl::Until(x, y)
-        }
-        Op::R => {
-            let (x, y) = binary(rng);
-            Ltl::Release(x, y)
-        }
-        Op::W => {
-            let (x, y) = binary(rng);
-            Ltl::WeakUntil(x, y)
-        }
-        Op::M => {
-            let (x, y) = binary(rng);
-            Ltl::StrongRelease(x, y)
+            match op {
+                Op::And => Ltl::And(vec![*x, *y]),
+                Op::Or => Ltl::Or(vec![*x, *y]),
+                Op::Implies => Ltl::Implies(x, y),
+                Op::Equiv => Ltl::Equiv(x, y),
+                Op::Xor => Ltl::Xor(x, y),
+                Op::U => Ltl::Until(x, y),
+                Op::R => Ltl::Release(x, y),
+                Op::W => Ltl::WeakUntil(x, y),
+                _ => Ltl::StrongRelease(x, y),
+            }
         }
     }
 }
