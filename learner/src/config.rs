@@ -310,7 +310,7 @@ mod tests {
                 "{env}-cpu-small.toml"
             );
         }
-        // XYZ's stable config is its CPU profile with the three changes its header names.
+        // XYZ's stable config is its CPU profile with the changes its header names.
         let read = |name: &str| {
             let path = format!("{}/configs/{name}", env!("CARGO_MANIFEST_DIR"));
             TrainConfig::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap()
@@ -326,6 +326,11 @@ mod tests {
         stable.ppo.anneal_lr = false;
         stable.ppo.ent_coef = small.ppo.ent_coef;
         stable.ppo.total_steps = small.ppo.total_steps;
+        let xyz: EnvKind = "xyz".parse().unwrap();
+        let (wide, narrow) = (stable.sizes(xyz).unwrap(), small.sizes(xyz).unwrap());
+        assert_eq!(wide.actor_critic, vec![128, 128]);
+        assert_eq!(narrow.actor_critic, vec![64, 64]);
+        stable.sizes = small.sizes.clone();
         assert_eq!(stable, small);
         assert!(TrainConfig::from_toml("[ppo]\nnum_envs = 0").is_err());
         let mut c = TrainConfig::paper("xyz");
