@@ -1,7 +1,7 @@
 //! `automaton-service`: LTL → LDBA → reach-avoid sequences, on the command line.
 //!
 //! ```text
-//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] 'FORMULA'
+//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] 'FORMULA'
 //! automaton-service sequences 'FORMULA' [--state N] [--exclusive]
 //! automaton-service serve [--connect E] [--listen E] [--config F] [--prefix P] [--workers N]
 //!     [--max-memory 1GB] [--request-time 2s] [--request-memory M] [--cache N] [--cache-memory M]
@@ -128,6 +128,10 @@ struct Common {
     /// May be repeated.
     #[arg(long = "constraint", value_name = "FORMULA")]
     constraints: Vec<String>,
+    /// Translate the formula as written, without the language-preserving rewrites applied
+    /// before translation (to compare sizes).
+    #[arg(long)]
+    unsimplified: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -139,7 +143,10 @@ enum Format {
 
 impl Common {
     fn translate(&self) -> Result<Ldba, String> {
-        let mut options = Options::default();
+        let mut options = Options {
+            unsimplified: self.unsimplified,
+            ..Options::default()
+        };
         if self.exclusive {
             options.constraints.push(Constraint::Exclusive(Vec::new()));
         }

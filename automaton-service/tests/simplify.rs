@@ -5,8 +5,9 @@
 mod common;
 
 use automaton_service::formula::Arena;
-use automaton_service::semantics::{Lasso, holds};
+use automaton_service::semantics::{Lasso, accepts, holds};
 use automaton_service::simplify::simplify;
+use automaton_service::{Options, translate_ltl};
 use proptest::prelude::*;
 use proto::{Ltl, parse_ltl};
 
@@ -130,4 +131,46 @@ fn every_shape_shrinks_on_atoms() {
         }
     }
     assert!(unchanged.is_empty(), "{unchanged:#?}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+
+    /// `Options::unsimplified` (the formula as written) is still an exact translation.
+    #[test]
+    fn unsimplified_translation_accepts_exactly_the_models(
+        f in common::formula(3, 5),
+        words in proptest::collection::vec(common::lasso(3), 24),
+    ) {
+        let props = common::props(3);
+        let options = Options { unsimplified: true, ..Options::default() };
+        let text = f.to_string();
+        let ldba = translate_ltl(&f, &text, &options).expect("translation");
+        for w in &words {
+            prop_assert_eq!(holds(&f, &props, w), accepts(&ldba, &props, w), "{} on {:?}", text, w);
+        }
+    }
+}
+
+/// The CLI's `--unsimplified` translates the formula as written: here 29 states where the
+/// rewrites give 14 (a formula of the random-formula bench).
+#[test]
+fn the_cli_translates_unsimplified_on_request() {
+    let states = |extra: &[&str]| {
+        let formula = "G (b | a) W X c M d xor !F a & G b";
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_automaton-service"))
+            .args(["ldba", "--format", "json"])
+            .args(extra)
+            .arg(formula)
+            .output()
+            .expect("the CLI runs");
+        assert!(out.status.success(), "{out:?}");
+        let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        json["states"].as_array().expect("states").len()
+    };
+    let (simplified, unsimplified) = (states(&[]), states(&["--unsimplified"]));
+    assert!(
+        simplified < unsimplified,
+        "{simplified} states simplified, {unsimplified} unsimplified"
+    );
 }
