@@ -5,9 +5,13 @@
 //! its `--max-memory` bound whatever the estimate missed (zenoh's buffers, queued requests,
 //! allocator slack of the hash tables). The `automaton-service` binary installs it:
 //!
-//! ```ignore
+//! ```no_run
+//! use automaton_service::alloc::CountingAllocator;
+//!
 //! #[global_allocator]
-//! static ALLOC: automaton_service::alloc::CountingAllocator = CountingAllocator;
+//! static ALLOC: CountingAllocator = CountingAllocator;
+//!
+//! fn main() {}
 //! ```
 //!
 //! Without it (a library user, the tests) [`heap_bytes`] is `None` and nothing is stopped.
