@@ -633,6 +633,7 @@ fn gather_batches(
     let version = round.version;
     let per_actor = !matches!(opts.pacing, Pacing::Asynchronous { .. });
     let oldest = opts.pacing.oldest(version, round.restart);
+    let fresh = |batch: &TrajectoryBatch| (oldest..=version).contains(&batch.policy_version);
     let shared = &intake.endpoints.shared;
     let mut got: BTreeMap<u32, TrajectoryBatch> = BTreeMap::new();
     let mut extra: Vec<TrajectoryBatch> = Vec::new();
@@ -655,7 +656,7 @@ fn gather_batches(
     };
     // Those held from the last round are checked again: one may have gone stale since.
     for (_, batch) in std::mem::take(&mut held.0) {
-        if batch.policy_version >= oldest && batch.policy_version <= version {
+        if fresh(&batch) {
             accept(batch, stats, &mut got, &mut extra);
         } else {
             stats.stats.stale += 1;
@@ -732,7 +733,7 @@ fn gather_batches(
             stats.refuse(&sender, reason, &detail);
             continue;
         }
-        if batch.policy_version < oldest || batch.policy_version > version {
+        if !fresh(&batch) {
             stats.stats.stale += 1;
             tracing::debug!(
                 actor = batch.actor_id,
