@@ -8,6 +8,7 @@
 //! - [`signals`]: SIGTERM/SIGINT → checkpoint and stop;
 //! - [`error`]: [`LearnerError`], why a run could not start or go on;
 //! - [`eval`]: the paper's evaluation tables;
+//! - [`analysis`]: principal components of the proposition embeddings (`learner analyze`);
 //! - [`probe`]: goal-conditioning probes on FalloutWorld;
 //! - [`metrics`]: CSV, TensorBoard events and learning-curve PNGs;
 //! - [`report`]: several seeds and methods as the paper's tables and shaded curves;
@@ -23,6 +24,7 @@
 //! 5. `policy/src/model.rs`: the actor-critic the loss runs through;
 //! 6. `learner/src/training.rs` publishes the new weights, which `actor/src/service.rs` loads.
 
+pub mod analysis;
 pub mod checkpoint;
 pub mod config;
 pub mod embedded;

@@ -215,6 +215,20 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// Analyses of a trained run: `--pca OUT.png` projects the proposition embeddings of a
+    /// grid of parameters per predicate onto their first two principal components (one panel
+    /// per predicate, training points as dots, unseen ones as rings) and writes the numbers
+    /// beside it (OUT.csv, OUT.json, OUT.md).
+    Analyze {
+        #[arg(long)]
+        run: PathBuf,
+        /// The picture to write; its CSV, JSON and markdown go beside it, same stem.
+        #[arg(long, value_name = "OUT.png")]
+        pca: PathBuf,
+        /// Which weights: `latest`, `best` or a safetensors file (as for `eval`).
+        #[arg(long, default_value = "latest")]
+        weights: String,
+    },
     /// Several runs (seeds) of one or more methods as the paper reports them: mean ± std across
     /// seeds per specification, from the evaluation files `learner eval` wrote, and the
     /// in-training evaluation curves with a 95% confidence band.
@@ -372,6 +386,33 @@ fn run(cli: Cli) -> Result<(), String> {
             std::fs::write(&file, json).map_err(|e| format!("writing {}: {e}", file.display()))?;
             let file = file.with_extension("md");
             std::fs::write(&file, md).map_err(|e| format!("writing {}: {e}", file.display()))?;
+            Ok(())
+        }
+        Command::Analyze { run, pca, weights } => {
+            let net: NetConfig = serde_json::from_str(
+                &std::fs::read_to_string(run.join("net.json"))
+                    .map_err(|e| format!("reading {}: {e}", run.join("net.json").display()))?,
+            )
+            .map_err(|e| format!("{}: {e}", run.join("net.json").display()))?;
+            let env = env_of(&run)?;
+            let policy = load_policy(&net, &checkpoint::select_weights(&run, &weights)?)?;
+            let rep = learner::analysis::embedding_pca(&policy, env)?;
+            if let Some(dir) = pca.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| format!("creating {}: {e}", dir.display()))?;
+            }
+            let write = |ext: &str, bytes: &[u8]| {
+                let p = pca.with_extension(ext);
+                std::fs::write(&p, bytes).map_err(|e| format!("writing {}: {e}", p.display()))
+            };
+            let md = learner::analysis::pca_markdown(&rep);
+            write("csv", learner::analysis::pca_csv(&rep).as_bytes())?;
+            let json = serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?;
+            write("json", json.as_bytes())?;
+            write("md", md.as_bytes())?;
+            learner::analysis::plot_pca(&rep, env, &pca)?;
+            print!("{md}");
+            println!("\nwrote {} (and .csv, .json, .md)", pca.display());
             Ok(())
         }
         Command::Report {

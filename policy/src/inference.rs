@@ -61,6 +61,21 @@ impl InferencePolicy {
         Ok(self.version)
     }
 
+    /// Each proposition's embedding as the sequence module starts from it (see
+    /// [`crate::sequence::SequenceModule::proposition_embeddings`]), one row per proposition.
+    pub fn proposition_embeddings(
+        &self,
+        props: &[proto::Proposition],
+    ) -> Result<Vec<Vec<f32>>, String> {
+        let t = self
+            .model
+            .sequence
+            .proposition_embeddings(&self.net, props, &self.device)?;
+        let [n, d] = t.dims();
+        let flat = to_vec(t);
+        Ok((0..n).map(|i| flat[i * d..(i + 1) * d].to_vec()).collect())
+    }
+
     /// Embeds the contexts not cached yet, in one batch.
     fn ensure(&mut self, contexts: &[&Context]) {
         let _time = proto::profile::span(proto::profile::Phase::SequenceEmbedding);

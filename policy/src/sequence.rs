@@ -189,6 +189,76 @@ impl SequenceModule {
         }
     }
 
+    /// The embedding each proposition enters the formula graph with, `[props, proposition]`:
+    /// PlatoLTL's `fusion_f(token(f) ‖ param_f(x))` (parameters normalised as the encoder
+    /// does); LTL-GNN's and DeepLTL's vocabulary token (the out-of-vocabulary one for a
+    /// proposition outside the training set). Position tokens (the naive baselines, SIAMS)
+    /// stand for places in a task, not propositions: an error.
+    pub fn proposition_embeddings(
+        &self,
+        config: &NetConfig,
+        props: &[proto::Proposition],
+        device: &Device,
+    ) -> Result<Tensor<2>, String> {
+        if config.method.uses_position_tokens() {
+            return Err(format!(
+                "{:?} embeds positions in a task, not propositions: it has no proposition embeddings",
+                config.method
+            ));
+        }
+        if let Some(tokens) = &self.tokens {
+            let oov = config.vocab.len() as i64;
+            let ids = props
+                .iter()
+                .map(|p| {
+                    config
+                        .vocab
+                        .iter()
+                        .position(|q| q == p)
+                        .map_or(oov, |i| i as i64)
+                })
+                .collect();
+            return Ok(tokens.val().select(0, ints(ids, device)));
+        }
+        let pred = self
+            .predicate_tokens
+            .as_ref()
+            .ok_or("the network has neither predicate nor proposition tokens")?;
+        let dim = self.fusions.first().map_or(0, |f| f.weight.dims()[1]);
+        let mut rows = Vec::with_capacity(props.len());
+        for p in props {
+            let g = config
+                .predicates
+                .iter()
+                .position(|s| s.name == p.name)
+                .ok_or_else(|| format!("the network has no predicate '{}' (for '{p}')", p.name))?;
+            let spec = &config.predicates[g];
+            if p.params.len() != spec.arity {
+                return Err(format!(
+                    "'{p}' has {} parameters, predicate '{}' takes {}",
+                    p.params.len(),
+                    spec.name,
+                    spec.arity
+                ));
+            }
+            let params: Vec<f32> = if spec.arity == 0 {
+                vec![0.0]
+            } else {
+                (0..spec.arity)
+                    .map(|i| spec.normalise(i, p.params[i]) as f32)
+                    .collect()
+            };
+            let width = params.len();
+            let pe = self.param_embeddings[g].forward(floats(params, [1, width], device));
+            let tok = pred.val().select(0, ints(vec![g as i64], device));
+            rows.push(relu(self.fusions[g].forward(Tensor::cat(vec![tok, pe], 1))));
+        }
+        if rows.is_empty() {
+            return Ok(Tensor::<2>::zeros([0, dim], device));
+        }
+        Ok(Tensor::cat(rows, 0))
+    }
+
     /// Initial node features of the formula graph.
     fn node_features(&self, e: &EncodedTensors, dim: usize, device: &Device) -> Tensor<2> {
         let mut h = Tensor::<2>::zeros([e.num_nodes.max(1), dim], device);
