@@ -3,7 +3,9 @@
 
 Each service's `command` is taken from the compose file, its ${VAR:-default} references are
 filled in as compose would, service hostnames become 127.0.0.1 (on free ports), the image's
-paths (/runs, /opt/platoltl/configs) become scratch directories, and the binaries come from
+paths (/runs, /opt/platoltl/configs) become scratch directories, each service gets
+deploy/zenoh/secure.json5 with its own certificate (fresh from deploy/docker/make-certs.sh) in
+place of the image's /certs, and the binaries come from
 BIN_DIR. A tiny training configuration stands in for the paper's, so the check takes seconds:
 
   1. the cluster trains 2 updates and the learner exits cleanly with a checkpoint;
@@ -15,6 +17,7 @@ BIN_DIR. A tiny training configuration stands in for the paper's, so the check t
 import os
 import re
 import shlex
+import shutil
 import signal
 import socket
 import subprocess
@@ -70,7 +73,7 @@ def interpolate(text, env):
     return text.replace("$$", "$")
 
 
-def commands(env, ports, paths, bin_dir):
+def commands(env, ports, paths, zenoh_dir, bin_dir):
     """Each service's argv, rewritten for local processes."""
     with open(COMPOSE) as f:
         spec = yaml.safe_load(f)
@@ -79,10 +82,15 @@ def commands(env, ports, paths, bin_dir):
     for name, svc in services.items():
         cmd = interpolate(svc["command"], env)
         for host in services:
-            cmd = re.sub(rf"tcp/{re.escape(host)}:(\d+)", lambda m: f"tcp/127.0.0.1:{ports[m.group(1)]}", cmd)
-        cmd = re.sub(r"tcp/0\.0\.0\.0:(\d+)", lambda m: f"tcp/127.0.0.1:{ports[m.group(1)]}", cmd)
+            cmd = re.sub(
+                rf"(tcp|tls)/{re.escape(host)}:(\d+)", lambda m: f"{m.group(1)}/127.0.0.1:{ports[m.group(2)]}", cmd
+            )
+        cmd = re.sub(r"(tcp|tls)/0\.0\.0\.0:(\d+)", lambda m: f"{m.group(1)}/127.0.0.1:{ports[m.group(2)]}", cmd)
         for image_path, local in paths.items():
             cmd = cmd.replace(image_path, local)
+        # Compose mounts each role's own key as /certs/self.*; locally each role has its config.
+        role = "actor" if name.startswith("actor") else name
+        cmd = cmd.replace("/opt/platoltl/zenoh/secure.json5", os.path.join(zenoh_dir, f"{role}.json5"))
         argv = shlex.split(cmd)
         argv[0] = os.path.join(bin_dir, argv[0])
         out[name] = argv
@@ -125,6 +133,16 @@ def main():
     with open(os.path.join(configs, "tiny.toml"), "w") as f:
         f.write(TINY)
     ports = {"7447": str(free_port()), "7448": str(free_port())}
+    # The secured cluster's TLS material and zenoh configs, with the image's /certs made local.
+    certs = os.path.join(scratch, "certs")
+    subprocess.run([os.path.join(ROOT, "deploy", "docker", "make-certs.sh"), certs], check=True, stdout=subprocess.DEVNULL)
+    zenoh_dir = os.path.join(scratch, "zenoh")
+    os.makedirs(zenoh_dir)
+    with open(os.path.join(ROOT, "deploy", "zenoh", "secure.json5")) as f:
+        secure = f.read()
+    for role in ("automaton", "learner", "actor"):
+        with open(os.path.join(zenoh_dir, f"{role}.json5"), "w") as f:
+            f.write(secure.replace('"/certs/ca.pem"', f'"{certs}/ca.pem"').replace('"/certs/self.', f'"{certs}/{role}.'))
     paths = {"/opt/platoltl/configs": configs, "/runs": runs}
     env = {
         "PLATO_ENV": "xyz",
@@ -138,7 +156,7 @@ def main():
 
     failures = []
     for stage, steps, resume, expect in (("train", 512, "", 2), ("resume", 1024, "--resume", 4)):
-        argvs = commands(dict(env, STEPS=str(steps), RESUME=resume), ports, paths, bin_dir)
+        argvs = commands(dict(env, STEPS=str(steps), RESUME=resume), ports, paths, zenoh_dir, bin_dir)
         started = time.time()
         code = run_cluster(argvs, logs, timeout=300)
         got = updates(run) if os.path.exists(os.path.join(run, "metrics.csv")) else []

@@ -65,6 +65,24 @@ enum Command {
         #[command(flatten)]
         common: Common,
     },
+    /// Ask a running service (over zenoh) for a formula's automaton, or its sequences from a
+    /// state with --state, and print the JSON reply: a client of the query API for scripts
+    /// and checks. Exits 2 if no service answers within --timeout.
+    Query {
+        #[command(flatten)]
+        connect: transport::ConnectArgs,
+        /// The LTL formula, in Spot syntax.
+        formula: String,
+        /// At most one proposition is true at any time.
+        #[arg(long)]
+        exclusive: bool,
+        /// Ask for the reach-avoid sequences from this state instead of the automaton.
+        #[arg(long)]
+        state: Option<usize>,
+        /// Seconds to wait for the service and then for its reply.
+        #[arg(long, default_value_t = 5.0)]
+        timeout: f64,
+    },
     /// Answer LDBA and sequence queries over zenoh until SIGINT/SIGTERM.
     Serve {
         #[command(flatten)]
@@ -202,8 +220,54 @@ fn run(cli: Cli) -> Result<String, String> {
             let j = json::sequences_json(&mut ldba, q, &opts);
             Ok(serde_json::to_string_pretty(&j).map_err(|e| e.to_string())? + "\n")
         }
+        Command::Query {
+            connect,
+            formula,
+            exclusive,
+            state,
+            timeout,
+        } => query(&connect, formula, exclusive, state, timeout),
         Command::Serve { connect, limits } => serve(&connect, &limits).map(|()| String::new()),
     }
+}
+
+/// One query to a running service; the reply as pretty JSON.
+fn query(
+    connect: &transport::ConnectArgs,
+    formula: String,
+    exclusive: bool,
+    state: Option<usize>,
+    timeout: f64,
+) -> Result<String, String> {
+    use automaton_service::client::AutomatonClient;
+    if !(timeout.is_finite() && timeout > 0.0 && timeout <= 3600.0) {
+        return Err(format!(
+            "--timeout {timeout}: expected seconds in (0, 3600]"
+        ));
+    }
+    let timeout = Duration::from_secs_f64(timeout);
+    let session = transport::open(connect).map_err(|e| e.to_string())?;
+    let client = AutomatonClient::new(session, connect.keys(), timeout);
+    client
+        .wait_for_service(timeout)
+        .map_err(|e| e.to_string())?;
+    let request = proto::wire::AutomatonRequest {
+        formula,
+        exclusive,
+        constraints: Vec::new(),
+        state,
+    };
+    let json = match state {
+        Some(_) => client
+            .sequences(&request)
+            .map_err(|e| e.to_string())
+            .and_then(|r| serde_json::to_string_pretty(&r).map_err(|e| e.to_string())),
+        None => client
+            .ldba(&request)
+            .map_err(|e| e.to_string())
+            .and_then(|r| serde_json::to_string_pretty(&r).map_err(|e| e.to_string())),
+    }?;
+    Ok(json + "\n")
 }
 
 /// Runs the query service until SIGINT or SIGTERM.

@@ -561,6 +561,46 @@ fn the_serve_command_answers_and_stops_on_sigterm() {
         "{stderr}"
     );
 
+    // `query`, the CLI client: the same automaton and sequences as the library's client.
+    let query = |extra: &[&str]| {
+        Command::new(bin)
+            .args(["query", "--connect", &endpoint, "--prefix", "t_serve"])
+            .args(extra)
+            .output()
+            .expect("query runs")
+    };
+    let out = query(&["F a & G !b"]);
+    assert!(out.status.success(), "{out:?}");
+    let ldba: proto::automaton::LdbaJson = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(ldba, client.ldba(&r).expect("ldba"));
+    let out = query(&["--state", "0", "F a & G !b"]);
+    assert!(out.status.success(), "{out:?}");
+    let seqs: proto::automaton::SequencesJson = serde_json::from_slice(&out.stdout).expect("JSON");
+    let mut at0 = r.clone();
+    at0.state = Some(0);
+    assert_eq!(seqs, client.sequences(&at0).expect("sequences"));
+    // A bad formula is the service's error; nobody listening is a failure exit, not a hang.
+    let out = query(&["F (a &"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("syntax error"),
+        "{out:?}"
+    );
+    let nobody = Command::new(bin)
+        .args([
+            "query",
+            "--connect",
+            &format!("tcp/127.0.0.1:{}", free_port()),
+        ])
+        .args(["--timeout", "1", "F a"])
+        .output()
+        .expect("runs");
+    assert_eq!(nobody.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&nobody.stderr).contains("no automaton service"),
+        "{nobody:?}"
+    );
+
     kill("-TERM", child.id());
     let status = wait_for_exit(&mut child, Duration::from_secs(10));
     assert!(status.success(), "{status:?}");

@@ -16,4 +16,6 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/*
 COPY --from=build /out/ /usr/local/bin/
 COPY learner/configs /opt/platoltl/configs
+# zenoh configurations; secure.json5 is the compose cluster's (its certificates mounted at /certs).
+COPY deploy/zenoh /opt/platoltl/zenoh
 WORKDIR /runs

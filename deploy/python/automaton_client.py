@@ -2,6 +2,7 @@
 """Query the PlatoLTL automaton service from Python, over zenoh, in JSON.
 
     python deploy/python/automaton_client.py --connect tcp/127.0.0.1:7447
+    python deploy/python/automaton_client.py --connect tls/automaton:7448 --tls deploy/docker/certs
 
 Asks `PREFIX/automaton/ldba` for an automaton, `PREFIX/automaton/sequences` for the
 reach-avoid sequences from one of its states, and `PREFIX/automaton/ldba` for a formula with a
@@ -14,6 +15,7 @@ Successful replies come with `reply`, errors with `reply_err`; both carry JSON
 
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -24,13 +26,20 @@ class Failure(Exception):
     """A reply that is missing or does not have the documented shape."""
 
 
-def open_session(connect):
-    """Peer mode, multicast scouting off, no listener: the same as the Rust binaries."""
+def open_session(connect, tls=None):
+    """Peer mode, multicast scouting off, no listener: the same as the Rust binaries. With
+    `tls`, a folder made by deploy/docker/make-certs.sh: mutual TLS with its `client`
+    certificate, as a secured cluster requires (connect to tls/HOST:PORT)."""
     config = zenoh.Config()
     config.insert_json5("mode", '"peer"')
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("listen/endpoints", "[]")
     config.insert_json5("connect/endpoints", json.dumps(connect))
+    if tls:
+        for key, name in (("root_ca_certificate", "ca.pem"), ("connect_private_key", "client.key"),
+                          ("connect_certificate", "client.pem")):
+            config.insert_json5(f"transport/link/tls/{key}", json.dumps(os.path.join(tls, name)))
+        config.insert_json5("transport/link/tls/enable_mtls", "true")
     return zenoh.open(config)
 
 
@@ -91,7 +100,7 @@ def show_sequence(seq):
 
 
 def run(args):
-    session = open_session(args.connect)
+    session = open_session(args.connect, args.tls)
     try:
         wait_for_service(session, args.prefix, args.wait)
         ldba_key = f"{args.prefix}/automaton/ldba"
@@ -140,6 +149,8 @@ def main():
     p.add_argument("--formula", default="F a & G !b", help="the LTL formula to translate")
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for a reply")
     p.add_argument("--wait", type=float, default=10.0, help="seconds to wait for the service to appear")
+    p.add_argument("--tls", metavar="DIR",
+                   help="mutual TLS with DIR/ca.pem, DIR/client.key, DIR/client.pem (deploy/docker/make-certs.sh)")
     args = p.parse_args()
     if not args.connect:
         args.connect = ["tcp/127.0.0.1:7447"]

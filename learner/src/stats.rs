@@ -37,6 +37,21 @@ pub struct LearnerStats {
     pub rejections: RejectCounts,
     /// Per actor: the weights messages it refused, as it last reported them.
     pub actors: BTreeMap<u32, RejectCounts>,
+    /// Per sender (the actor id in the trajectory key, as sent): its batches accepted, stale
+    /// and refused, so a user sees who contributed what.
+    pub senders: BTreeMap<String, SenderCounts>,
+}
+
+/// One sender's trajectory batches.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SenderCounts {
+    pub accepted: u64,
+    pub stale: u64,
+    pub wrong_version: u64,
+    pub malformed: u64,
+    /// `wrong_version + malformed`.
+    pub rejected: u64,
 }
 
 impl LearnerStats {
@@ -70,13 +85,42 @@ impl LearnerStats {
     /// Counts a refused message from `sender` and logs it.
     pub fn refuse(&mut self, sender: &str, reason: &str, detail: &dyn std::fmt::Display) {
         transport::log_refusal("trajectory batch", sender, reason, detail);
-        if reason == "wrong_version" {
+        let wrong_version = reason == "wrong_version";
+        if wrong_version {
             self.wrong_version += 1;
         } else {
             self.malformed += 1;
         }
         self.rejected += 1;
+        let counts = self.sender(sender);
+        if wrong_version {
+            counts.wrong_version += 1;
+        } else {
+            counts.malformed += 1;
+        }
+        counts.rejected += 1;
         self.rejections.add(sender, reason);
+    }
+
+    /// Counts a batch of `actor` taken into an update.
+    pub fn accept(&mut self, actor: u32) {
+        self.accepted += 1;
+        self.sender(&actor.to_string()).accepted += 1;
+    }
+
+    /// Counts a batch of `actor` dropped for its weights version.
+    pub fn drop_stale(&mut self, actor: u32) {
+        self.stale += 1;
+        self.sender(&actor.to_string()).stale += 1;
+    }
+
+    /// The counters of `sender`; past [`MAX_ACTORS`] senders, new ones share one entry.
+    fn sender(&mut self, sender: &str) -> &mut SenderCounts {
+        let mut key = proto::rejections::label(sender);
+        if !self.senders.contains_key(&key) && self.senders.len() >= MAX_ACTORS {
+            key = proto::rejections::OTHER.to_string();
+        }
+        self.senders.entry(key).or_default()
     }
 
     /// Files an actor's report of the weights it refused.
@@ -114,6 +158,26 @@ mod tests {
         );
         back.refuse("7", "unknown_actor", &"again");
         assert_eq!(back.rejections.get("7", "unknown_actor"), 2);
+        back.accept(0);
+        back.accept(0);
+        back.drop_stale(0);
+        back.accept(3);
+        assert_eq!((back.accepted, back.stale), (3, 1));
+        let zero = &back.senders["0"];
+        assert_eq!(
+            (zero.accepted, zero.stale, zero.wrong_version, zero.rejected),
+            (2, 1, 1, 1)
+        );
+        assert_eq!(
+            (back.senders["7"].malformed, back.senders["7"].rejected),
+            (2, 2)
+        );
+        assert_eq!(back.senders["3"].accepted, 1);
+        // Every sender's counts add up to the run's.
+        let sum = |f: fn(&SenderCounts) -> u64| back.senders.values().map(f).sum::<u64>();
+        assert_eq!(sum(|c| c.accepted), back.accepted);
+        assert_eq!(sum(|c| c.stale), back.stale);
+        assert_eq!(sum(|c| c.rejected), back.rejected);
         // A corrupt file is no reason to fail.
         std::fs::write(LearnerStats::path(&dir), "{not json").unwrap();
         assert_eq!(LearnerStats::load(&dir), LearnerStats::default());

@@ -641,7 +641,7 @@ fn gather_batches(
                       stats: &mut StatsFile,
                       got: &mut BTreeMap<u32, TrajectoryBatch>,
                       extra: &mut Vec<TrajectoryBatch>| {
-        stats.stats.accepted += 1;
+        stats.stats.accept(batch.actor_id);
         stats
             .stats
             .actor_report(batch.actor_id, &batch.weights_refused);
@@ -659,7 +659,7 @@ fn gather_batches(
         if fresh(&batch) {
             accept(batch, stats, &mut got, &mut extra);
         } else {
-            stats.stats.stale += 1;
+            stats.stats.drop_stale(batch.actor_id);
         }
     }
     let deadline = Instant::now() + opts.batch_timeout;
@@ -734,7 +734,7 @@ fn gather_batches(
             continue;
         }
         if !fresh(&batch) {
-            stats.stats.stale += 1;
+            stats.stats.drop_stale(batch.actor_id);
             tracing::debug!(
                 actor = batch.actor_id,
                 version = batch.policy_version,

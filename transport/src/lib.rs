@@ -70,7 +70,8 @@ impl ConnectArgs {
                     path: path.display().to_string(),
                     source,
                 })?;
-                zenoh::Config::from_json5(&text).map_err(|e| ConnectError::Config(e.to_string()))?
+                zenoh::Config::from_json5(&text)
+                    .map_err(|e| ConnectError::Config(format!("{}: {e}", path.display())))?
             }
             None => {
                 let mut c = zenoh::Config::default();
@@ -337,6 +338,35 @@ mod tests {
             ..ConnectArgs::default()
         };
         assert!(bad.zenoh_config().is_err());
+    }
+
+    /// The secured cluster's configuration is one zenoh accepts, TLS listeners included, with
+    /// access control on and the roles' rules in place.
+    #[test]
+    fn the_secure_cluster_config_loads() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/zenoh/secure.json5");
+        let args = ConnectArgs {
+            config: Some(path),
+            listen: vec!["tls/0.0.0.0:7447".into()],
+            connect: vec!["tls/automaton:7448".into()],
+            ..ConnectArgs::default()
+        };
+        let c = args.zenoh_config().expect("secure.json5 parses");
+        let json: serde_json::Value = serde_json::from_str(&format!("{c}")).expect("JSON");
+        let acl = &json["access_control"];
+        assert_eq!(acl["enabled"], true);
+        let rules: Vec<&str> = acl["rules"]
+            .as_array()
+            .expect("rules")
+            .iter()
+            .filter_map(|r| r["id"].as_str())
+            .collect();
+        for id in ["weights", "trajectories", "automaton-answers"] {
+            assert!(rules.contains(&id), "{rules:?}");
+        }
+        assert_eq!(json["transport"]["link"]["tls"]["enable_mtls"], true);
+        assert_eq!(json["listen"]["endpoints"][0], "tls/0.0.0.0:7447");
     }
 
     #[test]
