@@ -29,28 +29,7 @@ import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 COMPOSE = os.path.join(ROOT, "deploy", "docker-compose.yml")
-TINY = """paper_networks = false
-num_actors = 2
-checkpoint_every = 1
-
-[ppo]
-num_envs = 8
-num_steps = 32
-epochs = 2
-minibatch_size = 128
-gamma = 0.98
-gae_lambda = 0.95
-ent_coef = 0.003
-vf_coef = 0.5
-max_grad_norm = 1.0
-clip_coef = 0.2
-learning_rate = 0.003
-adam_eps = 1e-08
-total_steps = 512
-max_episode_length = 60
-norm_adv = false
-clip_vloss = true
-"""
+TINY = os.path.join(ROOT, "deploy", "tiny-xyz.toml")
 
 
 def free_port():
@@ -130,8 +109,7 @@ def main():
     logs = os.path.join(scratch, "logs")
     for d in (configs, runs, logs):
         os.makedirs(d)
-    with open(os.path.join(configs, "tiny.toml"), "w") as f:
-        f.write(TINY)
+    shutil.copy(TINY, os.path.join(configs, "tiny.toml"))
     ports = {"7447": str(free_port()), "7448": str(free_port())}
     # The secured cluster's TLS material and zenoh configs, with the image's /certs made local.
     certs = os.path.join(scratch, "certs")

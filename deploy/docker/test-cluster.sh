@@ -47,28 +47,7 @@ mkdir -p "$RUNS_DIR" "$CONFIG_DIR"
 "$root/deploy/docker/make-certs.sh" "$CERTS_DIR" >/dev/null || exit 2
 "$root/deploy/docker/make-certs.sh" "$scratch/rogue-certs" >/dev/null || exit 2
 # A tiny XYZ configuration: updates take well under a second, so faults land mid-run.
-cat >"$CONFIG_DIR/tiny.toml" <<'EOF'
-paper_networks = false
-checkpoint_every = 2
-
-[ppo]
-num_envs = 12
-num_steps = 32
-epochs = 2
-minibatch_size = 128
-gamma = 0.98
-gae_lambda = 0.95
-ent_coef = 0.003
-vf_coef = 0.5
-max_grad_norm = 1.0
-clip_coef = 0.2
-learning_rate = 0.003
-adam_eps = 1e-08
-total_steps = 100000000
-max_episode_length = 60
-norm_adv = false
-clip_vloss = true
-EOF
+cp "$root/deploy/tiny-xyz.toml" "$CONFIG_DIR/tiny.toml"
 "$root/deploy/docker/compose-actors.sh" 3 >"$scratch/actors.yml"
 export PLATO_ENV=xyz TRAIN_CONFIG=tiny.toml NUM_STEPS=32 MAX_LEN=60 BATCH_TIMEOUT=15 RUST_LOG=info
 files=(-f "$root/deploy/docker-compose.yml" -f "$scratch/actors.yml")
@@ -194,8 +173,24 @@ echo "== case 5: restart the automaton service mid-run"
   done
 ) && result ok 5 || result fail 5 "an actor did not recover from the automaton service's restart"
 
+# The tcp ports a service's container listens on (its network namespace, read from the host),
+# less Docker's embedded DNS resolver on 127.0.0.11 (0B00007F).
+listening() {
+  local pid; pid=$(docker inspect -f '{{.State.Pid}}' "$(dc ps -q "$1")") || return 1
+  cat "/proc/$pid/net/tcp" "/proc/$pid/net/tcp6" 2>/dev/null \
+    | awk '$4 == "0A" && $2 !~ /^0B00007F:/ { n = split($2, a, ":"); print a[n] }' \
+    | while read -r hex; do printf '%d\n' "0x$hex"; done | sort -un | tr '\n' ' '
+}
+
 echo "== case 6: rogue containers on the cluster's network"
 (
+  # Only the TLS listeners: a plain one would be a way in that carries no certificate.
+  for svc in learner:7447 automaton:7448 actor-0:; do
+    got=$(listening "${svc%%:*}") || { echo "  cannot inspect ${svc%%:*}"; exit 1; }
+    want=${svc##*:}
+    [ "$(echo $got)" = "$want" ] || { echo "  ${svc%%:*} listens on tcp ports [$got], expected [$want]"; exit 1; }
+  done
+  echo "  listeners: learner tcp 7447 (tls), automaton 7448 (tls), actors none"
   updates0=$(stat faults updates) refused0=$(stat faults rejected)
   actor_args="--env xyz --num-envs 4 --num-steps 32 --max-episode-length 60"
   # The mounts that give a container ROLE's key and certificate from DIR, as compose does.

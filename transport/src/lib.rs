@@ -366,7 +366,16 @@ mod tests {
             assert!(rules.contains(&id), "{rules:?}");
         }
         assert_eq!(json["transport"]["link"]["tls"]["enable_mtls"], true);
-        assert_eq!(json["listen"]["endpoints"][0], "tls/0.0.0.0:7447");
+        // Only the TLS listener asked for, only TLS links, no gossiped peers.
+        assert_eq!(
+            json["listen"]["endpoints"],
+            serde_json::json!(["tls/0.0.0.0:7447"])
+        );
+        assert_eq!(
+            json["transport"]["link"]["protocols"],
+            serde_json::json!(["tls"])
+        );
+        assert_eq!(json["scouting"]["gossip"]["enabled"], false);
     }
 
     #[test]
