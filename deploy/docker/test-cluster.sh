@@ -61,8 +61,8 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# A field of learner-stats.json: `stat RUN updates`, `stat RUN senders.1.accepted`.
-stat() {
+# A field of learner-stats.json: `stat_of RUN updates`, `stat_of RUN senders.1.accepted`.
+stat_of() {
   python3 - "$RUNS_DIR/$1/learner-stats.json" "$2" <<'PY' 2>/dev/null || echo 0
 import json, sys
 v = json.load(open(sys.argv[1]))
@@ -91,7 +91,7 @@ wait_until() {
   done
   since "$start"
 }
-ge() { [ "$(stat "$1" "$2")" -ge "$3" ]; }
+ge() { [ "$(stat_of "$1" "$2")" -ge "$3" ]; }
 result() {
   if [ "$1" = ok ]; then passed=$((passed + 1)); echo "PASS case $2"; else failed=$((failed + 1)); echo "FAIL case $2: $3"; dc logs --no-color --tail 8 >&2 || true; fi
 }
@@ -114,12 +114,12 @@ fi
 
 echo "== case 2: kill an actor mid-run"
 (
-  before=$(stat faults updates)
+  before=$(stat_of faults updates)
   docker kill "$(dc ps -q actor-2)" >/dev/null || exit 1
-  a0=$(stat faults senders.0.accepted)
+  a0=$(stat_of faults senders.0.accepted)
   t=$(wait_until 60 ge faults senders.0.accepted $((a0 + 5))) || { echo "  no progress without actor 2"; exit 1; }
-  echo "  without actor 2: 5 more batches of actor 0 in ${t}s (updates $before → $(stat faults updates))"
-  a2=$(stat faults senders.2.accepted)
+  echo "  without actor 2: 5 more batches of actor 0 in ${t}s (updates $before → $(stat_of faults updates))"
+  a2=$(stat_of faults senders.2.accepted)
   dc start actor-2 >/dev/null 2>&1 || exit 1
   t=$(wait_until 90 ge faults senders.2.accepted $((a2 + 1))) || { echo "  actor 2 did not rejoin"; exit 1; }
   echo "  restarted actor 2: its next batch accepted after ${t}s; $(per_actor faults)"
@@ -128,20 +128,20 @@ echo "== case 2: kill an actor mid-run"
 echo "== case 3: partition an actor for 20 s"
 (
   c1=$(dc ps -q actor-1)
-  s1=$(stat faults senders.1.stale)
+  s1=$(stat_of faults senders.1.stale)
   docker network disconnect "$net" "$c1" || exit 1
-  a0=$(stat faults senders.0.accepted)
-  a1=$(stat faults senders.1.accepted)
+  a0=$(stat_of faults senders.0.accepted)
+  a1=$(stat_of faults senders.1.accepted)
   cut=$(now)
   # The learner waits for the cut-off actor until its zenoh lease lapses or the batch timeout.
   t0=$(wait_until 20 ge faults senders.0.accepted $((a0 + 2))) || t0=">20"
   sleep "$(awk -v a="$cut" -v b="$(now)" 'BEGIN { d = 20 - (b - a); print (d > 0 ? d : 0) }')"
-  a0b=$(stat faults senders.0.accepted)
-  a1b=$(stat faults senders.1.accepted)
+  a0b=$(stat_of faults senders.0.accepted)
+  a1b=$(stat_of faults senders.1.accepted)
   docker network connect "$net" "$c1" || exit 1
   t=$(wait_until 120 ge faults senders.1.accepted $((a1b + 1))) || { echo "  actor 1 did not rejoin"; exit 1; }
   echo "  during the 20 s: actor 0 $a0 → $a0b accepted (training went on ${t0}s after the cut), actor 1 (cut off) $a1 → $a1b;"
-  echo "  actor 1's next batch accepted ${t}s after reconnecting; its stale batches dropped: $(( $(stat faults senders.1.stale) - s1 ));"
+  echo "  actor 1's next batch accepted ${t}s after reconnecting; its stale batches dropped: $(( $(stat_of faults senders.1.stale) - s1 ));"
   echo "  $(per_actor faults)"
   # The others go on, and at most the batch in flight at the cut gets through from actor 1.
   [ "$a0b" -gt "$a0" ] && [ "$a1b" -le $((a1 + 1)) ]
@@ -151,7 +151,7 @@ echo "== case 4: kill the learner, resume it"
 (
   docker kill "$(dc ps -q learner)" >/dev/null || exit 1
   ckpt=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["version"])' "$RUNS_DIR/faults/checkpoint/state.json") || exit 1
-  a=(); for i in 0 1 2; do a[$i]=$(stat faults senders.$i.accepted); done
+  a=(); for i in 0 1 2; do a[$i]=$(stat_of faults senders.$i.accepted); done
   RESUME=--resume dc up -d learner >/dev/null 2>&1 || exit 1
   t=$(wait_until 120 ge faults version $((ckpt + 3))) || { echo "  no updates after the resume"; exit 1; }
   resumed=$(dc logs --no-color learner 2>/dev/null | sed 's/\x1b\[[0-9;]*m//g' | grep -o 'resuming from checkpoint.*' | tail -1)
@@ -165,7 +165,7 @@ echo "== case 4: kill the learner, resume it"
 
 echo "== case 5: restart the automaton service mid-run"
 (
-  a=(); for i in 0 1 2; do a[$i]=$(stat faults senders.$i.accepted); done
+  a=(); for i in 0 1 2; do a[$i]=$(stat_of faults senders.$i.accepted); done
   dc restart automaton >/dev/null 2>&1 || exit 1
   for i in 0 1 2; do
     t=$(wait_until 90 ge faults senders.$i.accepted $((a[i] + 2))) || { echo "  actor $i did not recover"; exit 1; }
@@ -191,7 +191,7 @@ echo "== case 6: rogue containers on the cluster's network"
     [ "$(echo $got)" = "$want" ] || { echo "  ${svc%%:*} listens on tcp ports [$got], expected [$want]"; exit 1; }
   done
   echo "  listeners: learner tcp 7447 (tls), automaton 7448 (tls), actors none"
-  updates0=$(stat faults updates) refused0=$(stat faults rejected)
+  updates0=$(stat_of faults updates) refused0=$(stat_of faults rejected)
   actor_args="--env xyz --num-envs 4 --num-steps 32 --max-episode-length 60"
   # The mounts that give a container ROLE's key and certificate from DIR, as compose does.
   mounts() { echo "-v $1/ca.pem:/certs/ca.pem:ro -v $1/$2.pem:/certs/self.pem:ro -v $1/$2.key:/certs/self.key:ro"; }
@@ -220,11 +220,11 @@ echo "== case 6: rogue containers on the cluster's network"
   echo "  impostor with the client certificate, last log line: $(docker logs "${rogues[2]}" 2>&1 | tail -1 | sed 's/\x1b\[[0-9;]*m//g' | cut -c1-160)"
   for r in "${rogues[@]}"; do docker rm -f "$r" >/dev/null; done
   for id in 6 7 8; do
-    [ "$(stat faults senders.$id.accepted)" = 0 ] && [ "$(stat faults senders.$id.rejected)" = 0 ] \
+    [ "$(stat_of faults senders.$id.accepted)" = 0 ] && [ "$(stat_of faults senders.$id.rejected)" = 0 ] \
       || { echo "  rogue actor $id reached the learner: $(per_actor faults)"; exit 1; }
   done
-  echo "  after 15 s of rogue actors 6, 7, 8: none of their batches seen (refusals $refused0 → $(stat faults rejected)); updates $updates0 → $(stat faults updates)"
-  [ "$(stat faults rejected)" = "$refused0" ] && [ "$(stat faults updates)" -gt $((updates0 + 5)) ]
+  echo "  after 15 s of rogue actors 6, 7, 8: none of their batches seen (refusals $refused0 → $(stat_of faults rejected)); updates $updates0 → $(stat_of faults updates)"
+  [ "$(stat_of faults rejected)" = "$refused0" ] && [ "$(stat_of faults updates)" -gt $((updates0 + 5)) ]
 ) && result ok 6 || result fail 6 "a rogue was accepted or answered, or the run stopped"
 
 echo "$passed passed, $failed failed"
