@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The docker-compose cluster under faults, on the real compose network (CI runs it):
 #
-#   deploy/docker/test-cluster.sh [--bin DIR] [--rebuild]
+#   deploy/docker/test-cluster.sh [--bin DIR] [--rebuild] [--compose "docker compose"|docker-compose]
 #
 #   1. a short run to completion (final weights written);
 #   2. `docker kill` an actor mid-run: training goes on with the others; restarted, it rejoins;
@@ -21,20 +21,26 @@
 # next accepted batch; batches accepted, stale and refused per actor, from learner-stats.json)
 # and PASS or FAIL; the last line is `N passed, M failed`. The image is built from the host's
 # release binaries (DIR, default target/release) unless platoltl:latest exists (--rebuild
-# rebuilds it). Needs a running Docker engine, docker compose v2 or docker-compose 1.29, python3.
+# rebuilds it). Needs a running Docker engine, docker compose v2 or docker-compose 1.29 (v2 where
+# both are installed, unless --compose names one), python3.
 set -uo pipefail
 
 root=$(cd "$(dirname "$0")/../.." && pwd)
-bin=$root/target/release rebuild=0
+bin=$root/target/release rebuild=0 compose=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --bin) bin=$2; shift 2 ;;
+    --compose) read -ra compose <<<"$2"; shift 2 ;;
     --rebuild) rebuild=1; shift ;;
     *) echo "test-cluster.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
 docker info >/dev/null 2>&1 || { echo "test-cluster.sh: no Docker engine answers (start dockerd)" >&2; exit 2; }
-if docker compose version >/dev/null 2>&1; then compose=(docker compose); else compose=(docker-compose); fi
+if [ ${#compose[@]} = 0 ]; then
+  if docker compose version >/dev/null 2>&1; then compose=(docker compose); else compose=(docker-compose); fi
+fi
+"${compose[@]}" version >/dev/null 2>&1 || { echo "test-cluster.sh: '${compose[*]}' does not run" >&2; exit 2; }
+echo "compose: ${compose[*]} ($("${compose[@]}" version --short 2>/dev/null || "${compose[@]}" version | head -1))"
 if [ $rebuild = 1 ] || ! docker image inspect platoltl:latest >/dev/null 2>&1; then
   "$root/deploy/docker/build-image.sh" --local --bin "$bin" || exit 2
 fi
