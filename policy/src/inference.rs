@@ -199,3 +199,63 @@ impl InferencePolicy {
         choices
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Method, Sizes};
+    use proto::{ActionSpace, ObsSpace, PredicateSpec, Proposition};
+
+    /// Batched per predicate, the embeddings come back in the order asked, each the one its
+    /// proposition gets alone; a nullary predicate and unknown names are handled.
+    #[test]
+    fn proposition_embeddings_are_per_proposition_in_order() {
+        let net = NetConfig {
+            method: Method::Plato,
+            obs: ObsSpace::Vector { dim: 3 },
+            action: ActionSpace::Continuous { dim: 3 },
+            predicates: vec![
+                PredicateSpec::new("loc", 2),
+                PredicateSpec::new("rad", 1),
+                PredicateSpec::new("goal", 0),
+            ],
+            vocab: vec![],
+            max_props: 4,
+            max_true: 1,
+            sizes: Sizes::tiny(),
+            std_head: Default::default(),
+            initial_std: None,
+        };
+        let policy = InferencePolicy::new(net, 5);
+        let props = vec![
+            Proposition::instance("rad", vec![0.3]),
+            Proposition::instance("loc", vec![0.5, -0.25]),
+            Proposition::instance("goal", vec![]),
+            Proposition::instance("rad", vec![0.7]),
+            Proposition::instance("loc", vec![-1.0, 1.0]),
+        ];
+        let all = policy.proposition_embeddings(&props).unwrap();
+        assert_eq!(all.len(), props.len());
+        for (p, row) in props.iter().zip(&all) {
+            let alone = policy
+                .proposition_embeddings(std::slice::from_ref(p))
+                .unwrap();
+            for (a, b) in alone[0].iter().zip(row) {
+                assert!(
+                    (a - b).abs() <= 1e-6 * (1.0 + a.abs()),
+                    "{p}: {a} alone, {b} batched"
+                );
+            }
+        }
+        assert_ne!(all[0], all[3], "different thresholds, different embeddings");
+        assert!(policy.proposition_embeddings(&[]).unwrap().is_empty());
+        let err = policy
+            .proposition_embeddings(&[Proposition::instance("pos", vec![0.0; 3])])
+            .unwrap_err();
+        assert!(err.contains("no predicate 'pos'"), "{err}");
+        let err = policy
+            .proposition_embeddings(&[Proposition::instance("rad", vec![0.1, 0.2])])
+            .unwrap_err();
+        assert!(err.contains("takes 1"), "{err}");
+    }
+}

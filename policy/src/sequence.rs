@@ -225,8 +225,10 @@ impl SequenceModule {
             .as_ref()
             .ok_or("the network has neither predicate nor proposition tokens")?;
         let dim = self.fusions.first().map_or(0, |f| f.weight.dims()[1]);
-        let mut rows = Vec::with_capacity(props.len());
-        for p in props {
+        // Each predicate's instances in one forward pass, as `node_features` does.
+        let mut groups: Vec<(Vec<usize>, Vec<f32>)> =
+            vec![(Vec::new(), Vec::new()); config.predicates.len()];
+        for (i, p) in props.iter().enumerate() {
             let g = config
                 .predicates
                 .iter()
@@ -241,22 +243,37 @@ impl SequenceModule {
                     spec.arity
                 ));
             }
-            let params: Vec<f32> = if spec.arity == 0 {
-                vec![0.0]
+            groups[g].0.push(i);
+            if spec.arity == 0 {
+                groups[g].1.push(0.0);
             } else {
-                (0..spec.arity)
-                    .map(|i| spec.normalise(i, p.params[i]) as f32)
-                    .collect()
-            };
-            let width = params.len();
-            let pe = self.param_embeddings[g].forward(floats(params, [1, width], device));
-            let tok = pred.val().select(0, ints(vec![g as i64], device));
-            rows.push(relu(self.fusions[g].forward(Tensor::cat(vec![tok, pe], 1))));
+                groups[g]
+                    .1
+                    .extend((0..spec.arity).map(|j| spec.normalise(j, p.params[j]) as f32));
+            }
         }
-        if rows.is_empty() {
+        let mut parts = Vec::new();
+        let mut row_of = vec![0i64; props.len()];
+        let mut next_row = 0i64;
+        for (g, (members, params)) in groups.into_iter().enumerate() {
+            let n = members.len();
+            if n == 0 {
+                continue;
+            }
+            let width = config.predicates[g].arity.max(1);
+            let pe = self.param_embeddings[g].forward(floats(params, [n, width], device));
+            let tok = pred.val().select(0, ints(vec![g as i64; n], device));
+            parts.push(relu(self.fusions[g].forward(Tensor::cat(vec![tok, pe], 1))));
+            for i in members {
+                row_of[i] = next_row;
+                next_row += 1;
+            }
+        }
+        if parts.is_empty() {
             return Ok(Tensor::<2>::zeros([0, dim], device));
         }
-        Ok(Tensor::cat(rows, 0))
+        // Back to the order of `props`.
+        Ok(Tensor::cat(parts, 0).select(0, ints(row_of, device)))
     }
 
     /// Initial node features of the formula graph.
