@@ -341,7 +341,8 @@ pub fn plot_pca(report: &PcaReport, env: EnvKind, path: &Path) -> Result<(), Str
                             ""
                         }
                     ),
-                    ("sans-serif", 20),
+                    // Two panels side by side must fit their captions.
+                    ("sans-serif", if panels > 1 { 15 } else { 20 }),
                 )
                 .x_label_area_size(34)
                 .y_label_area_size(48);
