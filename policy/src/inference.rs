@@ -203,29 +203,17 @@ impl InferencePolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{Method, Sizes};
-    use proto::{ActionSpace, ObsSpace, PredicateSpec, Proposition};
+    use proto::{PredicateSpec, Proposition};
 
     /// Batched per predicate, the embeddings come back in the order asked, each the one its
     /// proposition gets alone; a nullary predicate and unknown names are handled.
     #[test]
     fn proposition_embeddings_are_per_proposition_in_order() {
-        let net = NetConfig {
-            method: Method::Plato,
-            obs: ObsSpace::Vector { dim: 3 },
-            action: ActionSpace::Continuous { dim: 3 },
-            predicates: vec![
-                PredicateSpec::new("loc", 2),
-                PredicateSpec::new("rad", 1),
-                PredicateSpec::new("goal", 0),
-            ],
-            vocab: vec![],
-            max_props: 4,
-            max_true: 1,
-            sizes: Sizes::tiny(),
-            std_head: Default::default(),
-            initial_std: None,
-        };
+        let net = crate::weights::tests::tiny(vec![
+            PredicateSpec::new("loc", 2),
+            PredicateSpec::new("rad", 1),
+            PredicateSpec::new("goal", 0),
+        ]);
         let policy = InferencePolicy::new(net, 5);
         let props = vec![
             Proposition::instance("rad", vec![0.3]),

@@ -163,18 +163,19 @@ pub fn load(model: &mut ActorCritic, bytes: &[u8]) -> Result<u64, WeightsError> 
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::config::{Method, Sizes};
     use crate::layers::to_vec;
     use proto::{ActionSpace, ObsSpace, PredicateSpec};
 
-    fn tiny(predicate: PredicateSpec) -> NetConfig {
+    /// A tiny PlatoLTL network over a 3-D vector observation with these predicates.
+    pub(crate) fn tiny(predicates: Vec<PredicateSpec>) -> NetConfig {
         NetConfig {
             method: Method::Plato,
             obs: ObsSpace::Vector { dim: 3 },
             action: ActionSpace::Continuous { dim: 3 },
-            predicates: vec![predicate],
+            predicates,
             vocab: vec![],
             max_props: 4,
             max_true: 1,
@@ -187,7 +188,7 @@ mod tests {
     #[test]
     fn round_trip_keeps_values_ids_and_version() {
         let device = crate::cpu_device();
-        let config = tiny(PredicateSpec::new("pos", 3));
+        let config = tiny(vec![PredicateSpec::new("pos", 3)]);
         let a = build(&config, &device);
         let bytes = to_bytes(&a, &config, 42).unwrap();
         let (v, c) = read_header(&bytes).unwrap();
@@ -213,7 +214,7 @@ mod tests {
     #[test]
     fn non_finite_or_misfit_weights_leave_the_network_as_it_was() {
         let device = crate::cpu_device();
-        let config = tiny(PredicateSpec::on("pos", 3, -1.0, 1.0));
+        let config = tiny(vec![PredicateSpec::on("pos", 3, -1.0, 1.0)]);
         let a = build(&config, &device);
         let mut nan = to_bytes(&a, &config, 5).unwrap();
         assert!(check_finite(&nan).is_ok());
