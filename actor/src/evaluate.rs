@@ -14,13 +14,14 @@
 use automaton_service::sequences::Transition;
 use automaton_service::{Ldba, SequenceOptions, sequences};
 use policy::inference::InferencePolicy;
-use proto::{Context, Proposition, Sequence};
+use proto::{Context, EvalSummary, Proposition, Sequence};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{AnyEnv, Env, EnvConfig, EnvRng, Probe, RawState};
+use crate::propsets::PropSetKind;
 use crate::random_episodes::EpisodeTrace;
 use crate::tasks::templates::templates_for;
 use crate::tasks::{Instance, LtlTask, SpecKind, Status, Task, Template};
@@ -97,6 +98,9 @@ pub struct SpecResult {
     pub success_rate: f64,
     /// Mean steps of successful episodes (finite specifications).
     pub mean_steps_success: Option<f64>,
+    /// Mean steps of all episodes, successful or not (the paper's "average episode length").
+    #[serde(default)]
+    pub mean_steps: f64,
     /// Mean accepting visits per episode (infinite specifications).
     pub mean_accepting_visits: f64,
     /// Episodes whose template could not be bound or translated.
@@ -243,12 +247,14 @@ pub fn evaluate(
         violations: 0,
         success_rate: 0.0,
         mean_steps_success: None,
+        mean_steps: 0.0,
         mean_accepting_visits: 0.0,
         skipped: 0,
         trace: None,
     };
     let mut success_steps = Vec::new();
     let mut visits_total = 0u64;
+    let mut steps_total = 0u64;
     let mut started = 0usize;
     let mut attempts = 0usize;
     // Starts a new episode in a fresh slot, or None when the template cannot be bound.
@@ -338,6 +344,7 @@ pub fn evaluate(
                 };
                 result.episodes += 1;
                 visits_total += u64::from(visits);
+                steps_total += u64::from(slot.steps);
                 if success {
                     result.successes += 1;
                     success_steps.push(f64::from(slot.steps));
@@ -396,29 +403,55 @@ pub fn evaluate(
     result.mean_steps_success = (!success_steps.is_empty())
         .then(|| success_steps.iter().sum::<f64>() / success_steps.len() as f64);
     result.mean_accepting_visits = visits_total as f64 / n;
+    result.mean_steps = steps_total as f64 / n;
     result
 }
 
-/// Mean success over the environment's reach-avoid templates, sampling actions from the
-/// policy: the training-time learning curve of the paper. `None` without templates.
-pub fn reach_avoid_success(
+/// The training-time learning curve of the paper: mean success and episode length over the
+/// environment's reach-avoid templates, sampling actions from the policy, on `env`'s
+/// propositions and, with `unseen`, on the unseen set as well. `None` without templates.
+pub fn reach_avoid_summary(
     env: &EnvConfig,
     policy: &mut InferencePolicy,
     source: &mut dyn SequenceSource,
     episodes: usize,
     seed: u64,
-) -> Option<f64> {
-    let opts = EvalOptions {
-        env: env.clone(),
-        episodes,
-        parallel: episodes.clamp(1, 128),
-        seed,
-        deterministic: false,
-        trace_first: false,
+    unseen: bool,
+) -> Option<EvalSummary> {
+    let mut on = |env: &EnvConfig| -> Option<(f64, f64)> {
+        let opts = EvalOptions {
+            env: env.clone(),
+            episodes,
+            parallel: episodes.clamp(1, 128),
+            seed,
+            deterministic: false,
+            trace_first: false,
+        };
+        let results: Vec<SpecResult> = templates_for(env.kind)
+            .filter(|t| t.kind == SpecKind::ReachAvoid)
+            .map(|t| evaluate(t, policy, source, &opts))
+            .collect();
+        let n = results.len() as f64;
+        (n > 0.0).then(|| {
+            (
+                results.iter().map(|r| r.success_rate).sum::<f64>() / n,
+                results.iter().map(|r| r.mean_steps).sum::<f64>() / n,
+            )
+        })
     };
-    let rates: Vec<f64> = templates_for(env.kind)
-        .filter(|t| t.kind == SpecKind::ReachAvoid)
-        .map(|t| evaluate(t, policy, source, &opts).success_rate)
-        .collect();
-    (!rates.is_empty()).then(|| rates.iter().sum::<f64>() / rates.len() as f64)
+    let (success, length) = on(env)?;
+    let unseen = if unseen {
+        let mut other = env.clone();
+        other.props.kind = PropSetKind::Unseen;
+        other.props.fixed = None;
+        on(&other)
+    } else {
+        None
+    };
+    Some(EvalSummary {
+        success,
+        length,
+        unseen_success: unseen.map(|u| u.0),
+        unseen_length: unseen.map(|u| u.1),
+    })
 }

@@ -150,6 +150,9 @@ enum Command {
         /// Episodes per reach-avoid template when the learner asks for an evaluation.
         #[arg(long, default_value_t = 16)]
         eval_episodes: usize,
+        /// Those evaluations also run on the unseen propositions.
+        #[arg(long)]
+        eval_unseen: bool,
     },
     /// Print the training curricula (Table 5) as TOML.
     Curriculum {
@@ -215,6 +218,7 @@ fn run(cli: Cli) -> Result<(), String> {
             asynchronous,
             pipelined,
             eval_episodes,
+            eval_unseen,
         } => {
             let props = if continuous {
                 PropSetKind::Continuous
@@ -244,6 +248,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     actor::service::Pacing::Synchronous
                 },
                 eval_episodes,
+                eval_unseen,
             };
             serve(&connect, cfg)
         }

@@ -51,6 +51,8 @@ pub struct ActorConfig {
     pub pacing: Pacing,
     /// Episodes per reach-avoid template when the learner asks for an evaluation.
     pub eval_episodes: usize,
+    /// Those evaluations also run on the unseen propositions.
+    pub eval_unseen: bool,
 }
 
 /// Which weights an actor's next batch is collected with; the learner must pace its updates
@@ -512,12 +514,13 @@ pub fn run_actor(
         let mut batch = c.collect(cfg.num_steps);
         if evaluate && cfg.eval_episodes > 0 {
             let _time = proto::profile::span(proto::profile::Phase::Evaluate);
-            batch.eval_success = crate::evaluate::reach_avoid_success(
+            batch.eval = crate::evaluate::reach_avoid_summary(
                 &eval_env,
                 c.policy_mut(),
                 &mut remote,
                 cfg.eval_episodes,
                 cfg.seed ^ batch.policy_version,
+                cfg.eval_unseen,
             );
         }
         batch.weights_refused = inbox.refused.borrow().clone();

@@ -181,6 +181,10 @@ pub struct TrainConfig {
     /// update before it (synchronous PPO, as the paper trains).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub pipeline: bool,
+    /// Grid observations (FalloutWorld): the network also reads each channel's centroid, so
+    /// the agent's cell as two numbers (`policy::NetConfig::grid_coordinates`). Not the paper's.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub grid_coordinates: bool,
 }
 
 fn is_bounded(h: &StdHead) -> bool {
@@ -208,6 +212,7 @@ impl TrainConfig {
             std_head: StdHead::Bounded,
             initial_std: None,
             pipeline: false,
+            grid_coordinates: false,
         }
     }
 
@@ -332,6 +337,18 @@ mod tests {
         assert_eq!(narrow.actor_critic, vec![64, 64]);
         stable.sizes = small.sizes.clone();
         assert_eq!(stable, small);
+        // FalloutWorld's coordinates config is its CPU profile with the changes its header names.
+        let mut coords = read("fallout-cpu-coords.toml");
+        let small = read("fallout-cpu-small.toml");
+        assert!(coords.grid_coordinates);
+        assert_eq!(
+            (coords.ppo.ent_coef, coords.ppo.total_steps),
+            (0.01, 8_000_000)
+        );
+        coords.grid_coordinates = false;
+        coords.ppo.ent_coef = small.ppo.ent_coef;
+        coords.ppo.total_steps = small.ppo.total_steps;
+        assert_eq!(coords, small);
         assert!(TrainConfig::from_toml("[ppo]\nnum_envs = 0").is_err());
         let mut c = TrainConfig::paper("xyz");
         c.ppo.num_envs = 0;
@@ -386,6 +403,17 @@ mod tests {
         assert!(!base.contains("std_head"), "the default is not written");
         let c = TrainConfig::from_toml(&format!("std_head = \"log_std\"\n{base}")).unwrap();
         assert_eq!(c.std_head, StdHead::LogStd);
+        assert!(
+            !base.contains("grid_coordinates"),
+            "the default is not written"
+        );
+        let c = TrainConfig::from_toml(&format!("grid_coordinates = true\n{base}")).unwrap();
+        assert!(c.grid_coordinates);
+        assert!(
+            toml::to_string(&c)
+                .unwrap()
+                .contains("grid_coordinates = true")
+        );
         let err = TrainConfig::from_toml(&format!("std_head = \"free\"\n{base}")).unwrap_err();
         assert!(err.contains("std_head") || err.contains("free"), "{err}");
         for (bad, says) in [

@@ -33,6 +33,8 @@ pub struct TrainOptions {
     /// Evaluate on the reach-avoid templates every this many updates (0: never).
     pub eval_every: usize,
     pub eval_episodes: usize,
+    /// Those evaluations also run on the unseen propositions (the paper's Figure 3).
+    pub eval_unseen: bool,
 }
 
 /// Environment configuration for training on a proposition set.
@@ -71,6 +73,7 @@ pub fn actor_config(opts: &TrainOptions, a: usize) -> ActorConfig {
             Pacing::Synchronous
         },
         eval_episodes: opts.eval_episodes,
+        eval_unseen: opts.eval_unseen,
     }
 }
 

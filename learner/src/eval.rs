@@ -94,33 +94,6 @@ pub fn evaluate_templates(
     out
 }
 
-/// Mean success over the environment's reach-avoid templates, sampling actions from the
-/// policy: the training-time learning curve of the paper.
-pub fn reach_avoid_success(
-    env: EnvKind,
-    net: &NetConfig,
-    weights: &[u8],
-    episodes: usize,
-    seed: u64,
-) -> Result<f64, String> {
-    let mut policy = load_policy(net, weights)?;
-    let props = PropSetKind::default_for(env);
-    let req = EvalRequest {
-        env,
-        kind: SpecKind::ReachAvoid,
-        props,
-        episodes,
-        seed,
-        deterministic: false,
-        render: None,
-    };
-    let rs = evaluate_kind(&req, &mut policy);
-    if rs.is_empty() {
-        return Err(format!("no reach-avoid templates for {env}"));
-    }
-    Ok(rs.iter().map(|r| r.success_rate).sum::<f64>() / rs.len() as f64)
-}
-
 /// A table like the paper's.
 pub fn table(results: &[SpecResult], kind: SpecKind) -> String {
     let mut s = String::new();

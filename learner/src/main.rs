@@ -84,6 +84,10 @@ struct RunArgs {
     /// Episodes per template in those evaluations.
     #[arg(long, default_value_t = 16)]
     eval_episodes: usize,
+    /// Those evaluations also run on the unseen propositions (metrics.csv's
+    /// `eval_success_unseen`, `eval_length_unseen`).
+    #[arg(long)]
+    eval_unseen: bool,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -125,6 +129,7 @@ impl RunArgs {
             progress: !self.quiet,
             eval_every: self.eval_every,
             eval_episodes: self.eval_episodes,
+            eval_unseen: self.eval_unseen,
         })
     }
 }

@@ -34,14 +34,19 @@ pub struct Row {
     pub explained_variance: f64,
     /// Success on the environment's reach-avoid templates, when evaluated this update.
     pub eval_success: Option<f64>,
+    /// Mean episode length of that evaluation.
+    pub eval_length: Option<f64>,
+    /// The same two on the unseen propositions (`--eval-unseen`).
+    pub eval_success_unseen: Option<f64>,
+    pub eval_length_unseen: Option<f64>,
 }
 
 impl Row {
-    const HEADER: &'static str = "update,step,seconds,steps_per_second,episodes,success_rate,mean_return,mean_length,stage,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,eval_success";
+    const HEADER: &'static str = "update,step,seconds,steps_per_second,episodes,success_rate,mean_return,mean_length,stage,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,eval_success,eval_length,eval_success_unseen,eval_length_unseen";
 
     fn csv(&self) -> String {
         format!(
-            "{},{},{:.3},{:.1},{},{:.4},{:.4},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.4},{}",
+            "{},{},{:.3},{:.1},{},{:.4},{:.4},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{},{}",
             self.update,
             self.step,
             self.seconds,
@@ -58,8 +63,10 @@ impl Row {
             self.clip_fraction,
             self.grad_norm,
             self.explained_variance,
-            self.eval_success
-                .map_or(String::new(), |v| format!("{v:.4}"))
+            opt(self.eval_success, 4),
+            opt(self.eval_length, 2),
+            opt(self.eval_success_unseen, 4),
+            opt(self.eval_length_unseen, 2),
         )
     }
 
@@ -78,8 +85,16 @@ impl Row {
             ("loss/grad_norm", self.grad_norm as f32),
             ("loss/explained_variance", self.explained_variance as f32),
         ];
-        if let Some(e) = self.eval_success {
-            s.push(("eval/reach_avoid_success", e as f32));
+        let evals = [
+            ("eval/reach_avoid_success", self.eval_success),
+            ("eval/reach_avoid_length", self.eval_length),
+            ("eval/reach_avoid_success_unseen", self.eval_success_unseen),
+            ("eval/reach_avoid_length_unseen", self.eval_length_unseen),
+        ];
+        for (name, v) in evals {
+            if let Some(v) = v {
+                s.push((name, v as f32));
+            }
         }
         s
     }
@@ -112,10 +127,19 @@ impl Row {
                 grad_norm: num(14),
                 explained_variance: num(15),
                 eval_success: f[16].parse().ok(),
+                // Runs from before these columns have 17.
+                eval_length: f.get(17).and_then(|v| v.parse().ok()),
+                eval_success_unseen: f.get(18).and_then(|v| v.parse().ok()),
+                eval_length_unseen: f.get(19).and_then(|v| v.parse().ok()),
             });
         }
         Ok(rows)
     }
+}
+
+/// An optional figure with `digits` decimals, empty when absent.
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or(String::new(), |v| format!("{v:.digits$}"))
 }
 
 fn masked_crc(data: &[u8]) -> u32 {
@@ -355,6 +379,31 @@ pub(crate) fn success_axes<'a, 'b>(
     >,
     String,
 > {
+    step_axes(area, caption, max_step, 1.0, y_desc, text)
+}
+
+/// A chart of a figure in `[0, y_max]` against environment steps up to `max_step`.
+pub(crate) fn step_axes<'a, 'b>(
+    area: &'a plotters::drawing::DrawingArea<
+        plotters::prelude::BitMapBackend<'b>,
+        plotters::coord::Shift,
+    >,
+    caption: &str,
+    max_step: f64,
+    y_max: f64,
+    y_desc: Option<&str>,
+    text: bool,
+) -> Result<
+    plotters::prelude::ChartContext<
+        'a,
+        plotters::prelude::BitMapBackend<'b>,
+        plotters::prelude::Cartesian2d<
+            plotters::coord::types::RangedCoordf64,
+            plotters::coord::types::RangedCoordf64,
+        >,
+    >,
+    String,
+> {
     use plotters::prelude::*;
     let mut builder = ChartBuilder::on(area);
     builder.margin(10);
@@ -365,7 +414,7 @@ pub(crate) fn success_axes<'a, 'b>(
             .y_label_area_size(50);
     }
     let mut chart = builder
-        .build_cartesian_2d(0f64..max_step, 0f64..1.0)
+        .build_cartesian_2d(0f64..max_step, 0f64..y_max)
         .map_err(|e| e.to_string())?;
     if text {
         chart
@@ -582,12 +631,26 @@ mod tests {
             success_rate: 0.25,
             stage: 2,
             eval_success: Some(0.5),
+            eval_length: Some(123.25),
+            eval_success_unseen: Some(0.375),
+            eval_length_unseen: Some(200.5),
             ..Row::default()
         };
         {
             let mut log = MetricsLog::open(&dir, None).unwrap();
             log.push(row.clone()).unwrap();
         }
+        let back = Row::read_csv(&dir.join("metrics.csv")).unwrap();
+        assert_eq!(back, vec![row.clone()]);
+        // A run written before the evaluation-length columns still reads.
+        let old = "update,step,seconds,steps_per_second,episodes,success_rate,mean_return,mean_length,stage,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,eval_success\n\
+                   1,100,1.000,100.0,3,0.5000,0.5000,10.00,1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.7500\n";
+        std::fs::write(dir.join("old.csv"), old).unwrap();
+        let old = Row::read_csv(&dir.join("old.csv")).unwrap();
+        assert_eq!(old.len(), 1);
+        assert_eq!(old[0].eval_success, Some(0.75));
+        assert_eq!(old[0].eval_length, None);
+        assert_eq!(old[0].eval_success_unseen, None);
         let at = Some(ResumePoint {
             update: 3,
             step: 300,

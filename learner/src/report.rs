@@ -206,6 +206,38 @@ pub struct Curve {
     /// Half width of the 95% confidence interval of the mean at each step.
     pub ci95: Vec<f64>,
     pub runs: usize,
+    /// Mean episode length at the same steps, where every run recorded it (runs trained
+    /// before `metrics.csv` had the column have none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub length: Option<Series>,
+}
+
+/// A figure across runs at each step of a curve.
+#[derive(Clone, Debug, Serialize)]
+pub struct Series {
+    pub mean: Vec<f64>,
+    /// Sample standard deviation across runs (0 for one run).
+    pub std: Vec<f64>,
+    /// Half width of the 95% confidence interval of the mean.
+    pub ci95: Vec<f64>,
+}
+
+impl Series {
+    /// The statistics of `at_steps[i]`, the runs' values at step `i`.
+    fn of(at_steps: &[Vec<f64>]) -> Result<Series, String> {
+        let mut s = Series {
+            mean: Vec::new(),
+            std: Vec::new(),
+            ci95: Vec::new(),
+        };
+        for xs in at_steps {
+            let st = stat(xs).ok_or("no runs")?;
+            s.mean.push(st.mean);
+            s.std.push(st.std.unwrap_or(0.0));
+            s.ci95.push(ci95(&st));
+        }
+        Ok(s)
+    }
 }
 
 /// What a curve's shaded band shows.
@@ -305,17 +337,26 @@ pub fn group_report(group: &Group, kind: &str) -> Result<GroupReport, String> {
 }
 
 /// A group's evaluation curve from its runs' `metrics.csv`: the steps at which every run
-/// evaluated (runs of one configuration evaluate at the same steps). `None` when the runs
-/// never evaluated during training.
+/// evaluated (runs of one configuration evaluate at the same steps), on the unseen
+/// propositions for an `@unseen` group (runs trained with `--eval-unseen`). `None` when the
+/// runs never evaluated so during training.
 pub fn group_curve(group: &Group) -> Result<Option<Curve>, String> {
-    let mut per_run: Vec<Vec<(u64, f64)>> = Vec::new();
+    // (step, success, episode length) per evaluation of each run.
+    let mut per_run: Vec<Vec<(u64, f64, Option<f64>)>> = Vec::new();
     for run in &group.runs {
         let path = run.join("metrics.csv");
         let rows: Vec<Row> =
             Row::read_csv(&path).map_err(|e| format!("reading {}: {e}", path.display()))?;
         per_run.push(
             rows.iter()
-                .filter_map(|r| r.eval_success.map(|e| (r.step, e)))
+                .filter_map(|r| {
+                    if group.which.unseen {
+                        r.eval_success_unseen
+                            .map(|e| (r.step, e, r.eval_length_unseen))
+                    } else {
+                        r.eval_success.map(|e| (r.step, e, r.eval_length))
+                    }
+                })
                 .collect(),
         );
     }
@@ -325,8 +366,8 @@ pub fn group_curve(group: &Group) -> Result<Option<Curve>, String> {
     let first = per_run.first().cloned().unwrap_or_default();
     let common: Vec<u64> = first
         .iter()
-        .map(|&(s, _)| s)
-        .filter(|s| per_run.iter().all(|r| r.iter().any(|&(t, _)| t == *s)))
+        .map(|&(s, _, _)| s)
+        .filter(|s| per_run.iter().all(|r| r.iter().any(|&(t, _, _)| t == *s)))
         .collect();
     if common.is_empty() {
         return Err(format!(
@@ -335,24 +376,29 @@ pub fn group_curve(group: &Group) -> Result<Option<Curve>, String> {
             group.label
         ));
     }
-    let (mut mean, mut std, mut half) = (Vec::new(), Vec::new(), Vec::new());
-    for s in &common {
-        let xs: Vec<f64> = per_run
+    let at = |s: u64| -> Vec<(f64, Option<f64>)> {
+        per_run
             .iter()
-            .filter_map(|r| r.iter().find(|&&(t, _)| t == *s).map(|&(_, e)| e))
-            .collect();
-        let st = stat(&xs).ok_or("no runs")?;
-        mean.push(st.mean);
-        std.push(st.std.unwrap_or(0.0));
-        half.push(ci95(&st));
-    }
+            .filter_map(|r| r.iter().find(|&&(t, _, _)| t == s).map(|&(_, e, l)| (e, l)))
+            .collect()
+    };
+    let successes: Vec<Vec<f64>> = common
+        .iter()
+        .map(|&s| at(s).iter().map(|&(e, _)| e).collect())
+        .collect();
+    let lengths: Option<Vec<Vec<f64>>> = common
+        .iter()
+        .map(|&s| at(s).iter().map(|&(_, l)| l).collect::<Option<Vec<f64>>>())
+        .collect();
+    let success = Series::of(&successes)?;
     Ok(Some(Curve {
         label: group.label.clone(),
         steps: common,
-        mean,
-        std,
-        ci95: half,
+        mean: success.mean,
+        std: success.std,
+        ci95: success.ci95,
         runs: group.runs.len(),
+        length: lengths.map(|l| Series::of(&l)).transpose()?,
     }))
 }
 
@@ -363,15 +409,16 @@ pub fn build(groups: &[Group], kind: &str) -> Result<Report, String> {
     }
     let mut reports = Vec::new();
     let mut curves = Vec::new();
-    let mut plotted: Vec<&[PathBuf]> = Vec::new();
+    let mut plotted: Vec<(&[PathBuf], bool)> = Vec::new();
     for g in groups {
         reports.push(group_report(g, kind)?);
-        // The curve is the runs' own evaluation during training: once per set of runs, however
-        // many groups report other evaluations of them.
-        if plotted.contains(&g.runs.as_slice()) {
+        // The curve is the runs' own evaluation during training: once per set of runs and
+        // proposition set, however many groups report other evaluations of them.
+        let key = (g.runs.as_slice(), g.which.unseen);
+        if plotted.contains(&key) {
             continue;
         }
-        plotted.push(&g.runs);
+        plotted.push(key);
         if let Some(c) = group_curve(g)? {
             curves.push(c);
         }
@@ -485,14 +532,17 @@ const COLORS: [(u8, u8, u8); 10] = [
     (23, 190, 207),
 ];
 
-/// Evaluation success against steps, one line per group, the chosen band shaded.
+/// Evaluation success against steps, one line per group, the chosen band shaded; beside it
+/// the mean episode length where the runs recorded it (the paper's Figure 3).
 pub fn plot_curves(curves: &[Curve], band: Band, title: &str, path: &Path) -> Result<(), String> {
     use plotters::prelude::*;
     if curves.is_empty() {
         return Err("no evaluation curves to plot (did the runs evaluate during training?)".into());
     }
     let text = actor::render::fonts_available();
-    let root = BitMapBackend::new(path, (900, 520)).into_drawing_area();
+    let with_length = curves.iter().any(|c| c.length.is_some());
+    let width = if with_length { 1500 } else { 900 };
+    let root = BitMapBackend::new(path, (width, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let max_step = curves
         .iter()
@@ -500,55 +550,120 @@ pub fn plot_curves(curves: &[Curve], band: Band, title: &str, path: &Path) -> Re
         .max()
         .unwrap_or(1)
         .max(1) as f64;
-    let y_desc = match band {
-        Band::Ci95 => "success (mean, 95% CI across seeds)",
-        Band::Std => "success (mean ± std across seeds)",
-        Band::None => "success (mean across seeds)",
+    let across = match band {
+        Band::Ci95 => "mean, 95% CI across seeds",
+        Band::Std => "mean ± std across seeds",
+        Band::None => "mean across seeds",
     };
-    let mut chart = crate::metrics::success_axes(&root, title, max_step, Some(y_desc), text)?;
-    for (i, c) in curves.iter().enumerate() {
-        let (r, g, b) = COLORS[i % COLORS.len()];
-        let color = RGBColor(r, g, b);
-        let half = match band {
-            Band::Ci95 => Some(&c.ci95),
-            Band::Std => Some(&c.std),
+    let half_of = |s: &Series| -> Option<Vec<f64>> {
+        match band {
+            Band::Ci95 => Some(s.ci95.clone()),
+            Band::Std => Some(s.std.clone()),
             Band::None => None,
+        }
+    };
+    let panels = if with_length {
+        let (left, right) = root.split_horizontally(width * 3 / 5);
+        vec![left, right]
+    } else {
+        vec![root.clone()]
+    };
+    // Success, then episode length.
+    for (p, area) in panels.iter().enumerate() {
+        let series: Vec<(usize, &Curve, Series)> = curves
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| {
+                if p == 0 {
+                    Some((
+                        i,
+                        c,
+                        Series {
+                            mean: c.mean.clone(),
+                            std: c.std.clone(),
+                            ci95: c.ci95.clone(),
+                        },
+                    ))
+                } else {
+                    c.length.clone().map(|l| (i, c, l))
+                }
+            })
+            .collect();
+        let y_max = if p == 0 {
+            1.0
+        } else {
+            series
+                .iter()
+                .flat_map(|(_, c, s)| {
+                    let h = half_of(s).unwrap_or_default();
+                    s.mean
+                        .iter()
+                        .enumerate()
+                        .map(move |(k, m)| {
+                            m + if c.runs > 1 {
+                                h.get(k).copied().unwrap_or(0.0)
+                            } else {
+                                0.0
+                            }
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .fold(1.0f64, f64::max)
+                * 1.05
         };
-        if let Some(half) = half.filter(|_| c.runs > 1) {
-            let upper = c.steps.iter().zip(c.mean.iter().zip(half));
-            let lower = upper.clone().rev();
-            let area: Vec<(f64, f64)> = upper
-                .map(|(&s, (&m, &h))| (s as f64, (m + h).min(1.0)))
-                .chain(lower.map(|(&s, (&m, &h))| (s as f64, (m - h).max(0.0))))
-                .collect();
+        let (caption, y_desc) = if p == 0 {
+            (title.to_string(), format!("success ({across})"))
+        } else {
+            (
+                "episode length".to_string(),
+                format!("steps per episode ({across})"),
+            )
+        };
+        let mut chart =
+            crate::metrics::step_axes(area, &caption, max_step, y_max, Some(&y_desc), text)?;
+        for (i, c, s) in &series {
+            let (r, g, b) = COLORS[i % COLORS.len()];
+            let color = RGBColor(r, g, b);
+            if let Some(half) = half_of(s).filter(|_| c.runs > 1) {
+                let upper = c.steps.iter().zip(s.mean.iter().zip(&half));
+                let lower = upper.clone().rev();
+                let area: Vec<(f64, f64)> = upper
+                    .map(|(&st, (&m, &h))| (st as f64, (m + h).min(y_max)))
+                    .chain(lower.map(|(&st, (&m, &h))| (st as f64, (m - h).max(0.0))))
+                    .collect();
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        area,
+                        color.mix(0.18).filled(),
+                    )))
+                    .map_err(|e| e.to_string())?;
+            }
+            let line = chart
+                .draw_series(LineSeries::new(
+                    c.steps.iter().zip(&s.mean).map(|(&st, &m)| (st as f64, m)),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+            if text {
+                line.label(format!("{} ({} runs)", c.label, c.runs))
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
+            }
+        }
+        if text {
             chart
-                .draw_series(std::iter::once(Polygon::new(
-                    area,
-                    color.mix(0.18).filled(),
-                )))
+                .configure_series_labels()
+                .position(if p == 0 {
+                    SeriesLabelPosition::LowerRight
+                } else {
+                    SeriesLabelPosition::UpperRight
+                })
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
                 .map_err(|e| e.to_string())?;
         }
-        let line = chart
-            .draw_series(LineSeries::new(
-                c.steps.iter().zip(&c.mean).map(|(&s, &m)| (s as f64, m)),
-                color.stroke_width(2),
-            ))
-            .map_err(|e| e.to_string())?;
-        if text {
-            line.label(format!("{} ({} runs)", c.label, c.runs))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-        }
-    }
-    if text {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())?;
     }
     root.present().map_err(|e| e.to_string())
 }

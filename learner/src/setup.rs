@@ -84,6 +84,7 @@ pub fn net_config_sized(env: EnvKind, method: Method, sizes: Sizes) -> NetConfig
         sizes,
         std_head: policy::config::StdHead::default(),
         initial_std: None,
+        grid_coordinates: false,
     }
 }
 

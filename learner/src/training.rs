@@ -157,6 +157,13 @@ pub fn run_learner(
     let mut net = net_config_sized(opts.run.env, opts.run.method, sizes);
     net.std_head = c.std_head;
     net.initial_std = c.initial_std;
+    net.grid_coordinates = c.grid_coordinates;
+    if c.grid_coordinates && !matches!(net.obs, proto::ObsSpace::Grid { .. }) {
+        return Err(LearnerError::Config(format!(
+            "grid_coordinates = true needs grid observations; {} observes {:?}",
+            opts.run.env, net.obs
+        )));
+    }
     let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.run.seed);
     let Start {
         mut update,
@@ -229,7 +236,7 @@ pub fn run_learner(
         if let Some(success) = row.eval_success
             && let Some(evaluated) = batches
                 .iter()
-                .filter(|b| b.eval_success.is_some())
+                .filter(|b| b.eval.is_some())
                 .map(|b| b.policy_version)
                 .max()
         {
@@ -775,7 +782,12 @@ fn metrics_row(
 ) -> Row {
     let episodes: Vec<&proto::EpisodeStats> = batches.iter().flat_map(|b| &b.episodes).collect();
     let k = episodes.len().max(1) as f64;
-    let evals: Vec<f64> = batches.iter().filter_map(|b| b.eval_success).collect();
+    let evals: Vec<proto::EvalSummary> = batches.iter().filter_map(|b| b.eval).collect();
+    // Each actor evaluates the same templates: the figures are their means.
+    let mean = |f: &dyn Fn(&proto::EvalSummary) -> Option<f64>| {
+        let v: Vec<f64> = evals.iter().filter_map(f).collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    };
     Row {
         update,
         step,
@@ -797,7 +809,10 @@ fn metrics_row(
         clip_fraction: f64::from(result.clip_fraction),
         grad_norm: f64::from(result.grad_norm),
         explained_variance: f64::from(result.explained_variance),
-        eval_success: (!evals.is_empty()).then(|| evals.iter().sum::<f64>() / evals.len() as f64),
+        eval_success: mean(&|e| Some(e.success)),
+        eval_length: mean(&|e| Some(e.length)),
+        eval_success_unseen: mean(&|e| e.unseen_success),
+        eval_length_unseen: mean(&|e| e.unseen_length),
     }
 }
 

@@ -23,13 +23,15 @@ fn result(name: &str, kind: SpecKind, rng: &mut rand::rngs::StdRng) -> SpecResul
         violations: episodes - successes,
         success_rate: successes as f64 / episodes as f64,
         mean_steps_success: (successes > 0).then(|| rng.random_range(50.0..400.0)),
+        mean_steps: rng.random_range(50.0..1000.0),
         mean_accepting_visits: rng.random_range(0.0..20.0),
         skipped: 0,
         trace: None,
     }
 }
 
-/// A run directory with `eval-finite.json` and a metrics.csv evaluated every 3rd update.
+/// A run directory with `eval-finite.json` (and the same as `eval-finite-unseen.json`) and a
+/// metrics.csv evaluated every 3rd update, on the training and the unseen propositions.
 fn fake_run(dir: &Path, seed: u64, updates: u64) -> Vec<SpecResult> {
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     std::fs::create_dir_all(dir).unwrap();
@@ -37,17 +39,26 @@ fn fake_run(dir: &Path, seed: u64, updates: u64) -> Vec<SpecResult> {
         .iter()
         .map(|n| result(n, SpecKind::Finite, &mut rng))
         .collect();
-    std::fs::write(
-        dir.join(report::eval_file_name("finite", &report::Which::default())),
-        serde_json::to_string(&results).unwrap(),
-    )
-    .unwrap();
+    for unseen in [false, true] {
+        let which = report::Which {
+            unseen,
+            ..report::Which::default()
+        };
+        std::fs::write(
+            dir.join(report::eval_file_name("finite", &which)),
+            serde_json::to_string(&results).unwrap(),
+        )
+        .unwrap();
+    }
     let mut log = MetricsLog::open(dir, None).unwrap();
     for u in 1..=updates {
         log.push(Row {
             update: u,
             step: u * 1000,
             eval_success: (u % 3 == 0).then(|| rng.random_range(0.0..1.0)),
+            eval_length: (u % 3 == 0).then(|| rng.random_range(50.0..1000.0)),
+            eval_success_unseen: (u % 3 == 0).then(|| rng.random_range(0.0..1.0)),
+            eval_length_unseen: (u % 3 == 0).then(|| rng.random_range(50.0..1000.0)),
             ..Row::default()
         })
         .unwrap();
@@ -100,26 +111,67 @@ fn cells_and_curves_are_the_runs_figures() {
         .collect();
     assert!((g.mean_success.mean - mean_std(&per_run).0).abs() < 1e-12);
 
-    let curve = &rep.curves[0];
-    assert_eq!(curve.steps, vec![3000, 6000, 9000, 12000]);
-    for (i, &step) in curve.steps.iter().enumerate() {
-        let xs: Vec<f64> = dirs
-            .iter()
-            .map(|d| {
-                Row::read_csv(&d.join("metrics.csv"))
-                    .unwrap()
-                    .iter()
-                    .find(|r| r.step == step)
-                    .and_then(|r| r.eval_success)
-                    .unwrap()
-            })
-            .collect();
-        let (m, s) = mean_std(&xs);
-        assert!((curve.mean[i] - m).abs() < 1e-9);
-        assert!((curve.std[i] - s).abs() < 1e-9);
-        // t(0.975; 2) = 4.303
-        assert!((curve.ci95[i] - 4.303 * s / 3f64.sqrt()).abs() < 1e-6);
+    // The training and the unseen curves, success and episode length, against the CSVs.
+    let unseen = Group {
+        label: "PlatoLTL (unseen)".into(),
+        which: report::Which {
+            unseen: true,
+            ..report::Which::default()
+        },
+        ..group.clone()
+    };
+    let both = report::build(&[group.clone(), unseen], "finite").unwrap();
+    assert_eq!(both.curves.len(), 2, "one curve per proposition set");
+    type Column = fn(&Row) -> Option<f64>;
+    let columns: [(usize, Column, Column); 2] = [
+        (0, |r| r.eval_success, |r| r.eval_length),
+        (1, |r| r.eval_success_unseen, |r| r.eval_length_unseen),
+    ];
+    for (c, success_of, length_of) in columns {
+        let curve = &both.curves[c];
+        assert_eq!(curve.steps, vec![3000, 6000, 9000, 12000]);
+        let length = curve.length.as_ref().expect("every run recorded lengths");
+        for (i, &step) in curve.steps.iter().enumerate() {
+            let at = |f: Column| -> Vec<f64> {
+                dirs.iter()
+                    .map(|d| {
+                        Row::read_csv(&d.join("metrics.csv"))
+                            .unwrap()
+                            .iter()
+                            .find(|r| r.step == step)
+                            .and_then(f)
+                            .unwrap()
+                    })
+                    .collect()
+            };
+            let (m, s) = mean_std(&at(success_of));
+            assert!((curve.mean[i] - m).abs() < 1e-9);
+            assert!((curve.std[i] - s).abs() < 1e-9);
+            // t(0.975; 2) = 4.303
+            assert!((curve.ci95[i] - 4.303 * s / 3f64.sqrt()).abs() < 1e-6);
+            let (m, s) = mean_std(&at(length_of));
+            assert!((length.mean[i] - m).abs() < 1e-6);
+            assert!((length.std[i] - s).abs() < 1e-6);
+            assert!((length.ci95[i] - 4.303 * s / 3f64.sqrt()).abs() < 1e-5);
+        }
     }
+    assert_eq!(rep.curves[0].mean, both.curves[0].mean);
+    let png = root.join("curves-length.png");
+    report::plot_curves(&both.curves, report::Band::Ci95, "test", &png).unwrap();
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    // A run from before the length columns: the curve has success only.
+    let csv = dirs[0].join("metrics.csv");
+    let old: String = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .map(|l| l.split(',').take(17).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    let saved = std::fs::read_to_string(&csv).unwrap();
+    std::fs::write(&csv, old).unwrap();
+    let partial = report::build(std::slice::from_ref(&group), "finite").unwrap();
+    assert_eq!(partial.curves[0].mean, rep.curves[0].mean);
+    assert!(partial.curves[0].length.is_none());
+    std::fs::write(&csv, saved).unwrap();
 
     // The table names every spec with "mean ± std" in percent.
     let md = report::markdown(&rep);

@@ -257,6 +257,10 @@ pub struct NetConfig {
     /// Only fresh networks use it; loaded weights carry their own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_std: Option<f32>,
+    /// Grid observations: append each channel's centroid, `(x, y)` in `[-1, 1]`, to the
+    /// flattened convolution output (FalloutWorld: the agent's cell, exactly). Not the paper's.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub grid_coordinates: bool,
 }
 
 impl NetConfig {
@@ -311,6 +315,12 @@ impl NetConfig {
                 self.vocab.len(),
                 self.max_props,
                 self.max_true
+            ));
+        }
+        if self.grid_coordinates && !matches!(self.obs, ObsSpace::Grid { .. }) {
+            return Err(format!(
+                "grid_coordinates needs grid observations, the network has {:?}",
+                self.obs
             ));
         }
         self.sizes.check_bounds()

@@ -361,6 +361,7 @@ mod tests {
             sizes: Sizes::tiny(),
             std_head: Default::default(),
             initial_std: None,
+            grid_coordinates: false,
         }
     }
 

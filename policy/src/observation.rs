@@ -35,6 +35,8 @@ pub struct ObservationModule {
     pub proprio_len: usize,
     pub height: usize,
     pub width: usize,
+    /// Grids: each channel's centroid is appended ([`NetConfig::grid_coordinates`]).
+    pub coordinates: bool,
     pub out_dim: usize,
 }
 
@@ -97,6 +99,7 @@ impl ObservationModule {
             proprio_len: 0,
             height: 0,
             width: 0,
+            coordinates: false,
             out_dim: 0,
         };
         match config.obs {
@@ -169,12 +172,18 @@ impl ObservationModule {
                     w = conv_out(w, k, stride);
                     c_in = c;
                 }
+                let centroids = if config.grid_coordinates {
+                    2 * channels
+                } else {
+                    0
+                };
                 ObservationModule {
                     convs2d: convs,
                     channels,
                     height,
                     width,
-                    out_dim: c_in * h * w + extra,
+                    coordinates: config.grid_coordinates,
+                    out_dim: c_in * h * w + centroids + extra,
                     ..empty
                 }
             }
@@ -215,6 +224,32 @@ impl ObservationModule {
         x.reshape([b, h, w, c])
             .permute([0, 3, 1, 2])
             .reshape([b, c * h * w])
+    }
+
+    /// Each channel's centroid on `obs` `[batch, c·h·w]` (stored `(c, y, x)`): `[batch, 2c]`,
+    /// `(x, y)` per channel scaled to `[-1, 1]`, `(0, 0)` for an empty channel. A one-hot
+    /// channel gives its cell exactly, which a CNN without padding has to learn to read off.
+    pub fn grid_centroids(&self, obs: Tensor<2>) -> Tensor<2> {
+        let [b, _] = obs.dims();
+        let (c, h, w) = (self.channels, self.height, self.width);
+        let scale = |i: usize, n: usize| {
+            if n > 1 {
+                2.0 * i as f32 / (n - 1) as f32 - 1.0
+            } else {
+                0.0
+            }
+        };
+        // Columns x, y and 1 (the mass) for every cell, row-major.
+        let mut moments = Vec::with_capacity(h * w * 3);
+        for y in 0..h {
+            for x in 0..w {
+                moments.extend([scale(x, w), scale(y, h), 1.0]);
+            }
+        }
+        let moments = Tensor::<2>::from_data(TensorData::new(moments, [h * w, 3]), &obs.device());
+        let m = obs.reshape([b * c, h * w]).matmul(moments);
+        let mass = m.clone().slice([0..b * c, 2..3]).abs().clamp_min(1e-6);
+        (m.slice([0..b * c, 0..2]) / mass).reshape([b, 2 * c])
     }
 
     /// burn's `Conv2d` forward of the grid CNN, the reference for
@@ -273,7 +308,12 @@ impl ObservationModule {
                 None => joined,
             };
         }
-        let flat = self.grid_convolutions(obs);
+        let flat = if self.coordinates {
+            let centroids = self.grid_centroids(obs.clone());
+            Tensor::cat(vec![self.grid_convolutions(obs), centroids], 1)
+        } else {
+            self.grid_convolutions(obs)
+        };
         match params {
             Some(p) => Tensor::cat(vec![flat, p], 1),
             None => flat,

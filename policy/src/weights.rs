@@ -182,6 +182,7 @@ pub(crate) mod tests {
             sizes: Sizes::tiny(),
             std_head: Default::default(),
             initial_std: None,
+            grid_coordinates: false,
         }
     }
 

@@ -62,6 +62,7 @@ fn config(method: Method, obs: ObsSpace, action: ActionSpace) -> NetConfig {
         sizes: Sizes::tiny(),
         std_head: Default::default(),
         initial_std: None,
+        grid_coordinates: false,
     }
 }
 
@@ -513,4 +514,109 @@ fn gathered_grid_convolutions_equal_burn_conv2d() {
         let diff = scalar((a - r).abs().max());
         assert!(diff < 1e-9, "bias gradients differ by {diff}");
     }
+}
+
+#[test]
+fn grid_coordinates_reach_the_heads_and_keep_exact_gradients() {
+    let mut cfg = config(
+        Method::Plato,
+        ObsSpace::Grid {
+            channels: 2,
+            height: 11,
+            width: 11,
+        },
+        ActionSpace::Discrete { n: 5 },
+    );
+    cfg.grid_coordinates = true;
+    let plain = policy::observation::ObservationModule::new(
+        &NetConfig {
+            grid_coordinates: false,
+            ..cfg.clone()
+        },
+        &device(),
+    );
+    let with = policy::observation::ObservationModule::new(&cfg, &device());
+    assert_eq!(with.out_dim, plain.out_dim + 4, "two numbers per channel");
+    check_config(
+        cfg,
+        &["observation.convs2d", "sequence.gru", "actor", "head"],
+    );
+}
+
+#[test]
+fn grid_centroids_are_each_channels_mean_cell() {
+    let dev = device();
+    let (h, w) = (11usize, 13usize);
+    let mut cfg = config(
+        Method::Plato,
+        ObsSpace::Grid {
+            channels: 2,
+            height: h,
+            width: w,
+        },
+        ActionSpace::Discrete { n: 5 },
+    );
+    cfg.grid_coordinates = true;
+    let module = policy::observation::ObservationModule::new(&cfg, &dev);
+    let mut rows = Vec::new();
+    let mut expected = Vec::new();
+    let mut r = 0x9e3779b97f4a7c15u64;
+    for (ax, ay) in [(0, 0), (w - 1, h - 1), (3, 5), (8, 0), (4, 3)] {
+        let mut obs = vec![0f64; 2 * h * w];
+        obs[ay * w + ax] = 1.0;
+        let (mut mass, mut sx, mut sy) = (0.0, 0.0, 0.0);
+        for y in 0..h {
+            for x in 0..w {
+                r ^= r << 13;
+                r ^= r >> 7;
+                r ^= r << 17;
+                // Sparse intensities, zero on most cells, as FalloutWorld's radiation.
+                let v = if r.is_multiple_of(3) {
+                    (r >> 40) as f64 / (1u64 << 24) as f64
+                } else {
+                    0.0
+                };
+                obs[(h + y) * w + x] = v;
+                mass += v;
+                sx += v * (2.0 * x as f64 / (w - 1) as f64 - 1.0);
+                sy += v * (2.0 * y as f64 / (h - 1) as f64 - 1.0);
+            }
+        }
+        expected.extend([
+            2.0 * ax as f64 / (w - 1) as f64 - 1.0,
+            2.0 * ay as f64 / (h - 1) as f64 - 1.0,
+            sx / mass,
+            sy / mass,
+        ]);
+        rows.extend(obs);
+    }
+    // An empty grid: every centroid at the centre, nothing divided by zero.
+    rows.extend(vec![0f64; 2 * h * w]);
+    expected.extend([0.0; 4]);
+    let n = expected.len() / 4;
+    let obs = Tensor::<2>::from_data(TensorData::new(rows, [n, 2 * h * w]), &dev);
+    let got = module
+        .grid_centroids(obs.clone())
+        .into_data()
+        .convert::<f64>()
+        .try_to_vec::<f64>()
+        .unwrap();
+    for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+        assert!(
+            (g - e).abs() < 1e-5,
+            "row {} value {}: {g} vs {e}",
+            i / 4,
+            i % 4
+        );
+    }
+    // The observation embedding ends with them.
+    let emb = module.forward(obs, None);
+    let d = emb.dims()[1];
+    let tail = emb
+        .slice([0..n, d - 4..d])
+        .into_data()
+        .convert::<f64>()
+        .try_to_vec::<f64>()
+        .unwrap();
+    assert_eq!(tail, got);
 }

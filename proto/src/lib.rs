@@ -42,4 +42,4 @@ pub use ltl::{Ltl, ParseError, parse_ltl};
 pub use proposition::Proposition;
 pub use rejections::RejectCounts;
 pub use spaces::{ActionSpace, ObsSpace, PredicateSpec};
-pub use trajectory::{BatchLimits, Context, EpisodeStats, TrajectoryBatch};
+pub use trajectory::{BatchLimits, Context, EpisodeStats, EvalSummary, TrajectoryBatch};

@@ -51,6 +51,49 @@ pub struct EpisodeStats {
 }
 
 /// Transitions gathered by one actor with one policy version.
+/// An in-training evaluation on the reach-avoid templates (the paper's evaluation curves):
+/// mean success and mean episode length over the templates, on the training propositions and,
+/// where the actor was asked to, on the unseen ones.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EvalSummary {
+    pub success: f64,
+    /// Steps per episode, successful or not.
+    pub length: f64,
+    pub unseen_success: Option<f64>,
+    pub unseen_length: Option<f64>,
+}
+
+impl EvalSummary {
+    /// Success rates in `[0, 1]`, lengths finite and in `[0, MAX_MAGNITUDE]`, and the unseen
+    /// figures both present or both absent.
+    pub fn validate(&self) -> Result<(), String> {
+        let rate = |name: &str, v: f64| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("eval.{name} = {v} is not a success rate"))
+            }
+        };
+        let length = |name: &str, v: f64| {
+            if (0.0..=f64::from(MAX_MAGNITUDE)).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("eval.{name} = {v} is not an episode length"))
+            }
+        };
+        rate("success", self.success)?;
+        length("length", self.length)?;
+        match (self.unseen_success, self.unseen_length) {
+            (Some(s), Some(l)) => {
+                rate("unseen_success", s)?;
+                length("unseen_length", l)
+            }
+            (None, None) => Ok(()),
+            _ => Err("eval: unseen success and length come together".into()),
+        }
+    }
+}
+
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryBatch {
     pub actor_id: u32,
@@ -92,9 +135,9 @@ pub struct TrajectoryBatch {
     pub curriculum: Option<CurriculumState>,
     /// The actor's curriculum stage (0-based) after the batch.
     pub stage: u32,
-    /// Evaluation result, when the weights asked for one: mean success on the environment's
-    /// reach-avoid templates.
-    pub eval_success: Option<f64>,
+    /// Evaluation result, when the weights asked for one: the environment's reach-avoid
+    /// templates.
+    pub eval: Option<EvalSummary>,
     /// Weights messages this actor refused since it started, per sender and reason. An actor
     /// has no run directory; the learner files these in `learner-stats.json`.
     pub weights_refused: RejectCounts,
@@ -215,10 +258,8 @@ impl TrajectoryBatch {
                 ));
             }
         }
-        if let Some(e) = self.eval_success
-            && !(0.0..=1.0).contains(&e)
-        {
-            return Err(format!("eval_success = {e} is not a success rate"));
+        if let Some(e) = &self.eval {
+            e.validate()?;
         }
         self.weights_refused
             .check_bounds()

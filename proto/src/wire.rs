@@ -18,7 +18,7 @@ use crate::{Constraint, CurriculumState, TrajectoryBatch};
 
 /// Bumped whenever a message changes shape (2: batches report the weights their actor refused;
 /// 3: curriculum states are typed, not JSON strings).
-pub const PROTOCOL_VERSION: u16 = 3;
+pub const PROTOCOL_VERSION: u16 = 4;
 
 /// First bytes of every binary message.
 pub const MAGIC: [u8; 4] = *b"PLTL";

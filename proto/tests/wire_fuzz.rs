@@ -23,8 +23,8 @@ use proto::curriculum::{CurriculumState, MAX_WINDOW, Outcome, RngState};
 use proto::rejections::RejectCounts;
 use proto::wire::{self, AutomatonRequest, Message, Reseed, Weights};
 use proto::{
-    ActionSpace, BatchLimits, BoolFormula, Context, EpisodeStats, PredicateSpec, Proposition,
-    ReachAvoid, Sequence, TrajectoryBatch,
+    ActionSpace, BatchLimits, BoolFormula, Context, EpisodeStats, EvalSummary, PredicateSpec,
+    Proposition, ReachAvoid, Sequence, TrajectoryBatch,
 };
 
 fn curriculum_state() -> CurriculumState {
@@ -106,7 +106,12 @@ fn batch(envs: usize, steps: usize, discrete: Option<usize>) -> TrajectoryBatch 
         }],
         curriculum: Some(curriculum_state()),
         stage: 0,
-        eval_success: Some(0.5),
+        eval: Some(EvalSummary {
+            success: 0.5,
+            length: 120.5,
+            unseen_success: Some(0.25),
+            unseen_length: Some(300.0),
+        }),
         weights_refused: RejectCounts::default(),
     }
 }
@@ -270,7 +275,8 @@ enum Mutation {
     /// Many well-formed episode ends (a batch may carry those held back, within bounds).
     Episodes(usize),
     Ids(u32, u64, u32),
-    Eval(f64),
+    /// Evaluation figures: success, length, and the unseen ones (either may be missing).
+    Eval(f64, f64, Option<(f64, Option<f64>)>),
     /// One parameter of a context's proposition, or a renamed predicate.
     Param(usize, f64, bool),
     /// A sequence with many steps or a huge formula.
@@ -278,6 +284,26 @@ enum Mutation {
     /// No curriculum state, an oversized window, a non-finite return, or another stage.
     Curriculum(usize),
     Refused(usize),
+}
+
+fn edgy_rate() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(1.5),
+        Just(-0.1),
+        0.0f64..1.0
+    ]
+}
+
+fn edgy_length() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        Just(f64::NAN),
+        Just(f64::NEG_INFINITY),
+        Just(-1.0),
+        Just(2e6),
+        0.0f64..1000.0
+    ]
 }
 
 fn mutation() -> impl Strategy<Value = Mutation> {
@@ -291,14 +317,12 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         (edgy_f32(), edgy_u32(), edgy_u32()).prop_map(|(r, l, s)| Mutation::Episode(r, l, s)),
         (edgy_u32(), any::<u64>(), edgy_u32()).prop_map(|(a, v, s)| Mutation::Ids(a, v, s)),
         (0usize..3000).prop_map(Mutation::Episodes),
-        prop_oneof![
-            Just(f64::NAN),
-            Just(f64::INFINITY),
-            Just(1.5),
-            Just(-0.1),
-            0.0f64..1.0
-        ]
-        .prop_map(Mutation::Eval),
+        (
+            edgy_rate(),
+            edgy_length(),
+            proptest::option::of((edgy_rate(), proptest::option::of(edgy_length())))
+        )
+            .prop_map(|(s, l, u)| Mutation::Eval(s, l, u)),
         (
             any::<usize>(),
             prop_oneof![
@@ -412,7 +436,14 @@ fn apply(b: &mut TrajectoryBatch, m: &Mutation) {
             b.policy_version = version;
             b.stage = stage;
         }
-        Mutation::Eval(e) => b.eval_success = Some(e),
+        Mutation::Eval(e, l, unseen) => {
+            b.eval = Some(EvalSummary {
+                success: e,
+                length: l,
+                unseen_success: unseen.map(|(s, _)| s),
+                unseen_length: unseen.and_then(|(_, l)| l),
+            })
+        }
         Mutation::Param(i, v, rename) => {
             if let Some(c) = at(&mut b.contexts, i)
                 && let Some(p) = c.props.first_mut()
@@ -558,7 +589,13 @@ fn check_invariants(b: &TrajectoryBatch) {
             .all(|&c| (c as usize) < b.contexts.len())
     );
     assert!(b.episodes.iter().all(|e| e.ret.is_finite() && e.length > 0));
-    assert!(b.eval_success.is_none_or(|e| (0.0..=1.0).contains(&e)));
+    assert!(b.eval.is_none_or(|e| {
+        (0.0..=1.0).contains(&e.success)
+            && (0.0..=1e6).contains(&e.length)
+            && e.unseen_success.is_some() == e.unseen_length.is_some()
+            && e.unseen_success.is_none_or(|s| (0.0..=1.0).contains(&s))
+            && e.unseen_length.is_none_or(|l| (0.0..=1e6).contains(&l))
+    }));
     assert!(b.curriculum.as_ref().is_none_or(|c| {
         c.window.len() <= MAX_WINDOW
             && c.window.iter().all(|o| o.ret.is_finite())
