@@ -337,6 +337,25 @@ mod tests {
         assert_eq!(narrow.actor_critic, vec![64, 64]);
         stable.sizes = small.sizes.clone();
         assert_eq!(stable, small);
+        // RGBZoneEnv's and XYXYEnv's stable configs are XYZ's recipe with their own Table 4
+        // discount and time limit, and their own widths.
+        let xyz_stable = read("xyz-cpu-stable.toml");
+        for (env, name) in [
+            ("rgb_zone", "rgb_zone-cpu-stable.toml"),
+            ("xyxy", "xyxy-cpu-stable.toml"),
+        ] {
+            let mut c = read(name);
+            let paper = TrainConfig::paper(env);
+            assert_eq!(
+                (c.ppo.gamma, c.ppo.max_episode_length),
+                (paper.ppo.gamma, paper.ppo.max_episode_length),
+                "{name}"
+            );
+            c.ppo.gamma = xyz_stable.ppo.gamma;
+            c.ppo.max_episode_length = xyz_stable.ppo.max_episode_length;
+            c.sizes = xyz_stable.sizes.clone();
+            assert_eq!(c, xyz_stable, "{name}");
+        }
         // FalloutWorld's coordinates config is its CPU profile with the changes its header names.
         let mut coords = read("fallout-cpu-coords.toml");
         let small = read("fallout-cpu-small.toml");
