@@ -185,6 +185,14 @@ pub struct TrainConfig {
     /// the agent's cell as two numbers (`policy::NetConfig::grid_coordinates`). Not the paper's.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub grid_coordinates: bool,
+    /// Grid observations (FalloutWorld): the network also reads the cells within this radius
+    /// of the agent, every channel (`policy::NetConfig::grid_window`; 0: none). Not the paper's.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub grid_window: usize,
+}
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
 }
 
 fn is_bounded(h: &StdHead) -> bool {
@@ -213,6 +221,7 @@ impl TrainConfig {
             initial_std: None,
             pipeline: false,
             grid_coordinates: false,
+            grid_window: 0,
         }
     }
 
@@ -227,6 +236,13 @@ impl TrainConfig {
             if !(s.is_finite() && s > 0.0 && s <= 10.0) {
                 return Err(format!("initial_std = {s} is not a deviation in (0, 10]"));
             }
+        }
+        if c.grid_window > policy::config::MAX_GRID_WINDOW {
+            return Err(format!(
+                "grid_window = {} is above {}",
+                c.grid_window,
+                policy::config::MAX_GRID_WINDOW
+            ));
         }
         for env in EnvKind::ALL {
             c.sizes(env)?;
@@ -364,6 +380,10 @@ mod tests {
             (coords.ppo.ent_coef, coords.ppo.total_steps),
             (0.01, 8_000_000)
         );
+        let mut local = read("fallout-cpu-local.toml");
+        assert_eq!(local.grid_window, 3);
+        local.grid_window = 0;
+        assert_eq!(local, coords, "fallout-cpu-local.toml");
         coords.grid_coordinates = false;
         coords.ppo.ent_coef = small.ppo.ent_coef;
         coords.ppo.total_steps = small.ppo.total_steps;
@@ -433,6 +453,11 @@ mod tests {
                 .unwrap()
                 .contains("grid_coordinates = true")
         );
+        assert!(!base.contains("grid_window"), "the default is not written");
+        let c = TrainConfig::from_toml(&format!("grid_window = 2\n{base}")).unwrap();
+        assert_eq!(c.grid_window, 2);
+        let err = TrainConfig::from_toml(&format!("grid_window = 11\n{base}")).unwrap_err();
+        assert!(err.contains("grid_window = 11"), "{err}");
         let err = TrainConfig::from_toml(&format!("std_head = \"free\"\n{base}")).unwrap_err();
         assert!(err.contains("std_head") || err.contains("free"), "{err}");
         for (bad, says) in [

@@ -85,6 +85,7 @@ pub fn net_config_sized(env: EnvKind, method: Method, sizes: Sizes) -> NetConfig
         std_head: policy::config::StdHead::default(),
         initial_std: None,
         grid_coordinates: false,
+        grid_window: 0,
     }
 }
 

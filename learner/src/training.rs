@@ -158,9 +158,11 @@ pub fn run_learner(
     net.std_head = c.std_head;
     net.initial_std = c.initial_std;
     net.grid_coordinates = c.grid_coordinates;
-    if c.grid_coordinates && !matches!(net.obs, proto::ObsSpace::Grid { .. }) {
+    net.grid_window = c.grid_window;
+    if (c.grid_coordinates || c.grid_window > 0) && !matches!(net.obs, proto::ObsSpace::Grid { .. })
+    {
         return Err(LearnerError::Config(format!(
-            "grid_coordinates = true needs grid observations; {} observes {:?}",
+            "grid_coordinates and grid_window need grid observations; {} observes {:?}",
             opts.run.env, net.obs
         )));
     }

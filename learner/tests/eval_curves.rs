@@ -62,8 +62,15 @@ fn summary_is_the_templates_mean_success_and_length_on_both_sets() {
 
     // Without `unseen`, the training figures alone, the same.
     let mut policy = InferencePolicy::new(net, 5);
-    let only = reach_avoid_summary(&env, &mut policy, &mut LocalSequences, episodes, seed, false)
-        .unwrap();
+    let only = reach_avoid_summary(
+        &env,
+        &mut policy,
+        &mut LocalSequences,
+        episodes,
+        seed,
+        false,
+    )
+    .unwrap();
     assert_eq!((only.success, only.length), (success, length));
     assert_eq!((only.unseen_success, only.unseen_length), (None, None));
 }

@@ -261,7 +261,19 @@ pub struct NetConfig {
     /// flattened convolution output (FalloutWorld: the agent's cell, exactly). Not the paper's.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub grid_coordinates: bool,
+    /// Grid observations: append every channel's `(2r+1)²` cells around the agent (channel
+    /// 0's brightest cell, FalloutWorld's one-hot) and whether each lies inside the grid, for
+    /// this radius `r` (0: none). Not the paper's.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub grid_window: usize,
 }
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
+}
+
+/// Largest [`NetConfig::grid_window`] radius.
+pub const MAX_GRID_WINDOW: usize = 10;
 
 impl NetConfig {
     /// Whether this network can act in an environment of these spaces and predicates, at a
@@ -317,10 +329,18 @@ impl NetConfig {
                 self.max_true
             ));
         }
-        if self.grid_coordinates && !matches!(self.obs, ObsSpace::Grid { .. }) {
+        if (self.grid_coordinates || self.grid_window > 0)
+            && !matches!(self.obs, ObsSpace::Grid { .. })
+        {
             return Err(format!(
-                "grid_coordinates needs grid observations, the network has {:?}",
+                "grid_coordinates and grid_window need grid observations, the network has {:?}",
                 self.obs
+            ));
+        }
+        if self.grid_window > MAX_GRID_WINDOW {
+            return Err(format!(
+                "grid_window = {} is above {MAX_GRID_WINDOW}",
+                self.grid_window
             ));
         }
         self.sizes.check_bounds()

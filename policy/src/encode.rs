@@ -362,6 +362,7 @@ mod tests {
             std_head: Default::default(),
             initial_std: None,
             grid_coordinates: false,
+            grid_window: 0,
         }
     }
 

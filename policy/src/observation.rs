@@ -37,6 +37,8 @@ pub struct ObservationModule {
     pub width: usize,
     /// Grids: each channel's centroid is appended ([`NetConfig::grid_coordinates`]).
     pub coordinates: bool,
+    /// Grids: the radius of the window around the agent appended ([`NetConfig::grid_window`]).
+    pub window: usize,
     pub out_dim: usize,
 }
 
@@ -100,6 +102,7 @@ impl ObservationModule {
             height: 0,
             width: 0,
             coordinates: false,
+            window: 0,
             out_dim: 0,
         };
         match config.obs {
@@ -177,13 +180,20 @@ impl ObservationModule {
                 } else {
                     0
                 };
+                let side = 2 * config.grid_window + 1;
+                let window = if config.grid_window > 0 {
+                    (channels + 1) * side * side
+                } else {
+                    0
+                };
                 ObservationModule {
                     convs2d: convs,
                     channels,
                     height,
                     width,
                     coordinates: config.grid_coordinates,
-                    out_dim: c_in * h * w + centroids + extra,
+                    window: config.grid_window,
+                    out_dim: c_in * h * w + centroids + window + extra,
                     ..empty
                 }
             }
@@ -252,6 +262,49 @@ impl ObservationModule {
         (m.slice([0..b * c, 0..2]) / mass).reshape([b, 2 * c])
     }
 
+    /// The window of radius `r` around the agent on `obs` `[batch, c·h·w]` (stored
+    /// `(c, y, x)`): for each channel the `(2r+1)²` cells `(x + dx, y + dy)` around channel
+    /// 0's first largest cell, `dy` then `dx` from `−r` to `r`, zero outside the grid, then
+    /// 1 or 0 for each cell inside or outside: `[batch, (c + 1)·(2r+1)²]`. Gives the network
+    /// what surrounds the agent without locating it in the map first.
+    pub fn grid_window(&self, obs: Tensor<2>) -> Tensor<2> {
+        let [b, _] = obs.dims();
+        let (c, h, w) = (self.channels, self.height, self.width);
+        let r = self.window as i64;
+        let device = obs.device();
+        let agent = obs.clone().slice([0..b, 0..h * w]).argmax(1);
+        let (mut dys, mut dxs) = (Vec::new(), Vec::new());
+        for dy in -r..=r {
+            for dx in -r..=r {
+                dys.push(dy);
+                dxs.push(dx);
+            }
+        }
+        let k = dys.len();
+        let offsets = |v: Vec<i64>| {
+            Tensor::<2, Int>::from_data(TensorData::new(v, [1, k]), &device).repeat_dim(0, b)
+        };
+        let y = agent.clone().div_scalar(w as i64).repeat_dim(1, k) + offsets(dys);
+        let x = agent.remainder_scalar(w as i64).repeat_dim(1, k) + offsets(dxs);
+        let inside = y
+            .clone()
+            .greater_equal_elem(0)
+            .bool_and(y.clone().lower_elem(h as i64))
+            .bool_and(x.clone().greater_equal_elem(0))
+            .bool_and(x.clone().lower_elem(w as i64))
+            .float();
+        let cell = y.clamp(0, h as i64 - 1).mul_scalar(w as i64) + x.clamp(0, w as i64 - 1);
+        let mut parts: Vec<Tensor<2>> = (0..c)
+            .map(|ch| {
+                obs.clone()
+                    .gather(1, cell.clone().add_scalar((ch * h * w) as i64))
+                    * inside.clone()
+            })
+            .collect();
+        parts.push(inside);
+        Tensor::cat(parts, 1)
+    }
+
     /// burn's `Conv2d` forward of the grid CNN, the reference for
     /// [`ObservationModule::forward`]'s gathered convolutions.
     pub fn grid_convolutions_reference(&self, obs: Tensor<2>) -> Tensor<2> {
@@ -308,11 +361,18 @@ impl ObservationModule {
                 None => joined,
             };
         }
-        let flat = if self.coordinates {
-            let centroids = self.grid_centroids(obs.clone());
-            Tensor::cat(vec![self.grid_convolutions(obs), centroids], 1)
+        let mut parts = Vec::with_capacity(3);
+        if self.coordinates {
+            parts.push(self.grid_centroids(obs.clone()));
+        }
+        if self.window > 0 {
+            parts.push(self.grid_window(obs.clone()));
+        }
+        parts.insert(0, self.grid_convolutions(obs));
+        let flat = if parts.len() == 1 {
+            parts.remove(0)
         } else {
-            self.grid_convolutions(obs)
+            Tensor::cat(parts, 1)
         };
         match params {
             Some(p) => Tensor::cat(vec![flat, p], 1),

@@ -183,6 +183,7 @@ pub(crate) mod tests {
             std_head: Default::default(),
             initial_std: None,
             grid_coordinates: false,
+            grid_window: 0,
         }
     }
 

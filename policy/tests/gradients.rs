@@ -63,6 +63,7 @@ fn config(method: Method, obs: ObsSpace, action: ActionSpace) -> NetConfig {
         std_head: Default::default(),
         initial_std: None,
         grid_coordinates: false,
+        grid_window: 0,
     }
 }
 
@@ -619,4 +620,85 @@ fn grid_centroids_are_each_channels_mean_cell() {
         .try_to_vec::<f64>()
         .unwrap();
     assert_eq!(tail, got);
+}
+
+#[test]
+fn grid_window_is_the_cells_around_the_agent_with_the_walls_marked() {
+    let dev = device();
+    let (h, w, r) = (11usize, 13usize, 2usize);
+    let mut cfg = config(
+        Method::Plato,
+        ObsSpace::Grid {
+            channels: 2,
+            height: h,
+            width: w,
+        },
+        ActionSpace::Discrete { n: 5 },
+    );
+    cfg.grid_window = r;
+    cfg.grid_coordinates = true;
+    let module = policy::observation::ObservationModule::new(&cfg, &dev);
+    let side = 2 * r + 1;
+    let mut rows = Vec::new();
+    let mut expected = Vec::new();
+    let mut state = 0x2545f4914f6cdd1du64;
+    let cells = [(0, 0), (w - 1, h - 1), (1, 9), (12, 0), (6, 5), (0, 10)];
+    for (ax, ay) in cells {
+        let mut obs = vec![0f64; 2 * h * w];
+        obs[ay * w + ax] = 1.0;
+        for v in obs[h * w..].iter_mut() {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            *v = (state >> 11) as f64 / (1u64 << 53) as f64;
+        }
+        // The reference: every channel's window, then the inside flags.
+        let mut want = Vec::new();
+        for ch in 0..3 {
+            for dy in -(r as i64)..=r as i64 {
+                for dx in -(r as i64)..=r as i64 {
+                    let (x, y) = (ax as i64 + dx, ay as i64 + dy);
+                    let inside = x >= 0 && y >= 0 && x < w as i64 && y < h as i64;
+                    want.push(match (inside, ch) {
+                        (false, _) => 0.0,
+                        (true, 2) => 1.0,
+                        (true, _) => obs[(ch * h + y as usize) * w + x as usize],
+                    });
+                }
+            }
+        }
+        rows.extend(obs);
+        expected.push(want);
+    }
+    let n = cells.len();
+    let obs = Tensor::<2>::from_data(TensorData::new(rows, [n, 2 * h * w]), &dev);
+    let got = module.grid_window(obs.clone());
+    assert_eq!(got.dims(), [n, 3 * side * side]);
+    let got = got
+        .into_data()
+        .convert::<f64>()
+        .try_to_vec::<f64>()
+        .unwrap();
+    for (i, want) in expected.iter().enumerate() {
+        assert_eq!(
+            &got[i * want.len()..(i + 1) * want.len()],
+            &want[..],
+            "agent {:?}",
+            cells[i]
+        );
+    }
+    // The embedding ends with the window, after the centroids.
+    let emb = module.forward(obs, None);
+    let d = emb.dims()[1];
+    let k = 3 * side * side;
+    let tail = emb
+        .slice([0..n, d - k..d])
+        .into_data()
+        .convert::<f64>()
+        .try_to_vec::<f64>()
+        .unwrap();
+    assert_eq!(tail, got);
+    assert_eq!(module.out_dim, d);
+    // And gradients stay exact through the joined features.
+    check_config(cfg, &["observation.convs2d", "actor", "critic", "head"]);
 }
