@@ -50,6 +50,10 @@ struct EpisodeArgs {
     /// Train on this many fixed propositions (the ablation's sets).
     #[arg(long)]
     fixed: Option<usize>,
+    /// RGBZoneEnv: the N × N × N colour grid and its interleaved unseen grid instead of the
+    /// paper's 11³ and 10³.
+    #[arg(long, value_name = "N", value_parser = rgb_grid_side)]
+    rgb_grid: Option<usize>,
     /// Curriculum stage (1-based) for sampled tasks.
     #[arg(long, default_value_t = 1)]
     stage: usize,
@@ -66,6 +70,7 @@ impl EpisodeArgs {
                 kind: self.props,
                 fixed: self.fixed,
                 seed: self.seed,
+                grid: self.rgb_grid,
             },
             max_steps: None,
         }
@@ -153,6 +158,9 @@ enum Command {
         /// Those evaluations also run on the unseen propositions.
         #[arg(long)]
         eval_unseen: bool,
+        /// RGBZoneEnv: collect on the N × N × N colour grid (`learner serve --rgb-grid N`).
+        #[arg(long, value_name = "N", value_parser = rgb_grid_side)]
+        rgb_grid: Option<usize>,
     },
     /// Print the training curricula (Table 5) as TOML.
     Curriculum {
@@ -170,6 +178,15 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         count: usize,
     },
+}
+
+/// A `--rgb-grid` side within [`actor::propsets::RGB_GRID_SIDES`].
+fn rgb_grid_side(s: &str) -> Result<usize, String> {
+    let (lo, hi) = actor::propsets::RGB_GRID_SIDES;
+    match s.parse::<usize>() {
+        Ok(n) if (lo..=hi).contains(&n) => Ok(n),
+        _ => Err(format!("'{s}' is not a grid side in {lo}–{hi}")),
+    }
 }
 
 fn main() -> ExitCode {
@@ -219,6 +236,7 @@ fn run(cli: Cli) -> Result<(), String> {
             pipelined,
             eval_episodes,
             eval_unseen,
+            rgb_grid,
         } => {
             let props = if continuous {
                 PropSetKind::Continuous
@@ -233,6 +251,7 @@ fn run(cli: Cli) -> Result<(), String> {
                         kind: props,
                         fixed: None,
                         seed,
+                        grid: rgb_grid,
                     },
                     max_steps: max_episode_length,
                 },

@@ -82,6 +82,10 @@ pub struct PropSetConfig {
     /// Seed of the fixed set.
     #[serde(default)]
     pub seed: u64,
+    /// RGBZoneEnv ablation: the `n × n × n` training grid ([`rgb_grid`]) instead of 11³, and
+    /// its interleaved unseen grid ([`rgb_interleaved_grid`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<usize>,
 }
 
 /// Where `rad` thresholds come from.
@@ -118,26 +122,52 @@ pub fn round3(x: f64) -> f64 {
 
 /// The 11³ training grid: every `(i, j, k) / 10`.
 pub fn rgb_train_grid() -> Vec<[f64; 3]> {
-    let v = |i: u32| f64::from(i) / 10.0;
-    let mut out = Vec::with_capacity(1331);
-    for i in 0..=10 {
-        for j in 0..=10 {
-            for k in 0..=10 {
-                out.push([v(i), v(j), v(k)]);
-            }
-        }
-    }
-    out
+    rgb_grid(11)
 }
 
 /// The 10³ unseen grid interleaved within the training grid: every `(2i+1, 2j+1, 2k+1) / 20`.
 pub fn rgb_unseen_grid() -> Vec<[f64; 3]> {
-    let v = |i: u32| f64::from(2 * i + 1) / 20.0;
-    let mut out = Vec::with_capacity(1000);
-    for i in 0..10 {
-        for j in 0..10 {
-            for k in 0..10 {
-                out.push([v(i), v(j), v(k)]);
+    rgb_interleaved_grid(11)
+}
+
+/// Smallest and largest side of an `n × n × n` training grid ([`PropSetConfig::grid`]).
+pub const RGB_GRID_SIDES: (usize, usize) = (2, 21);
+
+/// The `n × n × n` grid spanning the colour cube: every `(i, j, k) / (n − 1)`, rounded to
+/// 3 decimals (the number-of-propositions ablation's training sets).
+pub fn rgb_grid(n: usize) -> Vec<[f64; 3]> {
+    let n = n.max(2);
+    cube(
+        &(0..n)
+            .map(|i| round3(i as f64 / (n - 1) as f64))
+            .collect::<Vec<_>>(),
+    )
+}
+
+/// The unseen grid interleaved within [`rgb_grid`]`(n)`: the `(n − 1)³` cell centres, or for
+/// `n ≤ 3` the 4³ grid `(2i + 1) / 8` (the paper's Appendix on the number of training
+/// propositions).
+pub fn rgb_interleaved_grid(n: usize) -> Vec<[f64; 3]> {
+    let n = n.max(2);
+    let (m, step) = if n <= 3 {
+        (4, 0.25)
+    } else {
+        (n - 1, 1.0 / (n - 1) as f64)
+    };
+    cube(
+        &(0..m)
+            .map(|i| round3((i as f64 + 0.5) * step))
+            .collect::<Vec<_>>(),
+    )
+}
+
+/// Every `(a, b, c)` of `values`, `c` fastest.
+fn cube(values: &[f64]) -> Vec<[f64; 3]> {
+    let mut out = Vec::with_capacity(values.len().pow(3));
+    for &a in values {
+        for &b in values {
+            for &c in values {
+                out.push([a, b, c]);
             }
         }
     }
@@ -225,8 +255,10 @@ impl PropSet {
                         }
                         Some(farthest_point_colours(n.max(1), &mut rng))
                     }
-                    (None, PropSetKind::Train) => Some(rgb_train_grid()),
-                    (None, PropSetKind::Unseen) => Some(rgb_unseen_grid()),
+                    (None, PropSetKind::Train) => Some(rgb_grid(config.grid.unwrap_or(11))),
+                    (None, PropSetKind::Unseen) => {
+                        Some(rgb_interleaved_grid(config.grid.unwrap_or(11)))
+                    }
                     (None, PropSetKind::Continuous) => None,
                 };
                 PropSet::Colours {
@@ -480,6 +512,57 @@ mod tests {
                 .fold(f64::INFINITY, f64::min)
                 .sqrt();
             assert!((nearest - (3.0f64 * 0.05 * 0.05).sqrt()).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn ablation_grids_interleave_like_the_paper_says() {
+        // 11 is the paper's pair of grids, exactly.
+        let direct: Vec<[f64; 3]> = (0..1331u32)
+            .map(|i| [i / 121, i / 11 % 11, i % 11].map(|v| f64::from(v) / 10.0))
+            .collect();
+        assert_eq!(rgb_grid(11), direct);
+        let direct: Vec<[f64; 3]> = (0..1000u32)
+            .map(|i| [i / 100, i / 10 % 10, i % 10].map(|v| f64::from(2 * v + 1) / 20.0))
+            .collect();
+        assert_eq!(rgb_interleaved_grid(11), direct);
+        for n in [2usize, 3, 4, 6, 11] {
+            let train = rgb_grid(n);
+            let unseen = rgb_interleaved_grid(n);
+            assert_eq!(train.len(), n.pow(3));
+            assert_eq!(unseen.len(), if n <= 3 { 64 } else { (n - 1).pow(3) });
+            // The training grid spans the cube, corners included.
+            assert!(train.contains(&[0.0, 0.0, 0.0]) && train.contains(&[1.0, 1.0, 1.0]));
+            // Each unseen colour lies strictly inside, off the training grid, and no farther
+            // from it than a training cell's centre.
+            let cell = 1.0 / (n - 1) as f64;
+            for c in &unseen {
+                assert!(c.iter().all(|&v| v > 0.0 && v < 1.0), "{c:?}");
+                let nearest = train
+                    .iter()
+                    .map(|t| dist2(c, t))
+                    .fold(f64::INFINITY, f64::min)
+                    .sqrt();
+                assert!(nearest > 1e-3, "n = {n}: {c:?} is a training colour");
+                assert!(
+                    nearest <= (3.0f64).sqrt() * cell / 2.0 + 1e-3,
+                    "n = {n}: {c:?}"
+                );
+            }
+            let config = PropSetConfig {
+                grid: Some(n),
+                ..PropSetConfig::default()
+            };
+            let built = PropSet::build(EnvKind::RgbZone, &config);
+            assert_eq!(built.count(), Some(n.pow(3)));
+            let built = PropSet::build(
+                EnvKind::RgbZone,
+                &PropSetConfig {
+                    kind: PropSetKind::Unseen,
+                    ..config
+                },
+            );
+            assert_eq!(built.count(), Some(unseen.len()));
         }
     }
 

@@ -37,6 +37,9 @@ pub struct TrainState {
     pub config: TrainConfig,
     /// Proposition set the run trains on (`train` or `continuous`).
     pub props: String,
+    /// The RGB ablation grid side, if the run trains on one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rgb_grid: Option<usize>,
 }
 
 /// Reads the curricula of a checkpoint: a map by actor id, or, as checkpoints before typed

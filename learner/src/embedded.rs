@@ -35,6 +35,9 @@ pub struct TrainOptions {
     pub eval_episodes: usize,
     /// Those evaluations also run on the unseen propositions (the paper's Figure 3).
     pub eval_unseen: bool,
+    /// RGBZoneEnv: train on the `n × n × n` colour grid (`actor::propsets::rgb_grid`) instead
+    /// of 11³, the number-of-propositions ablation; unseen is its interleaved grid.
+    pub rgb_grid: Option<usize>,
 }
 
 /// Environment configuration for training on a proposition set.
@@ -44,6 +47,7 @@ pub fn env_config(env: EnvKind, props: PropSetKind, seed: u64) -> EnvConfig {
         kind: props,
         fixed: None,
         seed,
+        grid: None,
     };
     c
 }
@@ -60,6 +64,7 @@ pub fn actor_config(opts: &TrainOptions, a: usize) -> ActorConfig {
     let actors = c.num_actors.max(1);
     let mut env = env_config(opts.env, opts.props, opts.seed);
     env.max_steps = Some(c.ppo.max_episode_length);
+    env.props.grid = opts.rgb_grid;
     ActorConfig {
         id: a as u32,
         env,

@@ -31,6 +31,8 @@ pub struct EvalRequest<'a> {
     pub deterministic: bool,
     /// Write the first episode of each specification as a PNG into this directory.
     pub render: Option<&'a Path>,
+    /// The run's RGB ablation grid (`run.json`'s `rgb_grid`), if any.
+    pub rgb_grid: Option<usize>,
 }
 
 /// Evaluates every template of the requested kind for the environment.
@@ -71,8 +73,10 @@ pub fn evaluate_templates(
     policy: &mut InferencePolicy,
 ) -> Vec<SpecResult> {
     let (env, render) = (req.env, req.render);
+    let mut env_cfg = env_config(env, req.props, req.seed);
+    env_cfg.props.grid = req.rgb_grid;
     let opts = EvalOptions {
-        env: env_config(env, req.props, req.seed),
+        env: env_cfg,
         episodes: req.episodes,
         parallel: req.episodes.min(128),
         seed: req.seed,

@@ -88,6 +88,10 @@ struct RunArgs {
     /// `eval_success_unseen`, `eval_length_unseen`).
     #[arg(long)]
     eval_unseen: bool,
+    /// RGBZoneEnv: train on the N × N × N colour grid (2–21) instead of the paper's 11³ (the
+    /// number-of-propositions ablation); the unseen set is the grid interleaved within it.
+    #[arg(long, value_name = "N")]
+    rgb_grid: Option<usize>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -113,6 +117,18 @@ impl RunArgs {
         if let Some(s) = self.steps {
             config.ppo.total_steps = s;
         }
+        if let Some(n) = self.rgb_grid {
+            let (lo, hi) = actor::propsets::RGB_GRID_SIDES;
+            if env != EnvKind::RgbZone {
+                return Err(format!("--rgb-grid is for rgb_zone, not {env}"));
+            }
+            if !(lo..=hi).contains(&n) {
+                return Err(format!("--rgb-grid {n}: the grid side must be {lo}–{hi}"));
+            }
+            if self.continuous {
+                return Err("--rgb-grid and --continuous name different training sets".into());
+            }
+        }
         let props = if self.continuous {
             PropSetKind::Continuous
         } else {
@@ -130,6 +146,7 @@ impl RunArgs {
             eval_every: self.eval_every,
             eval_episodes: self.eval_episodes,
             eval_unseen: self.eval_unseen,
+            rgb_grid: self.rgb_grid,
         })
     }
 }
@@ -341,6 +358,7 @@ fn run(cli: Cli) -> Result<(), String> {
             )
             .map_err(|e| e.to_string())?;
             let env = env_of(&run)?;
+            let rgb_grid = rgb_grid_of(&run)?;
             let weights_arg = weights;
             let weights = checkpoint::select_weights(&run, &weights_arg)?;
             let mut policy = load_policy(&net, &weights)?;
@@ -362,6 +380,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 seed,
                 deterministic,
                 render: render_dir.as_deref(),
+                rgb_grid,
             };
             let (results, name) = if formulas.is_empty() {
                 (evaluate_kind(&req, &mut policy), kind_name(kind))
@@ -476,6 +495,21 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+    }
+}
+
+/// The RGB ablation grid a run trained on, from its `run.json` (absent: the paper's sets).
+fn rgb_grid_of(run: &std::path::Path) -> Result<Option<usize>, String> {
+    let path = run.join("run.json");
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| format!("reading {}: {e}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    match &v["rgb_grid"] {
+        serde_json::Value::Null => Ok(None),
+        g => g
+            .as_u64()
+            .map(|n| Some(n as usize))
+            .ok_or_else(|| format!("{}: rgb_grid {g} is not a grid side", path.display())),
     }
 }
 

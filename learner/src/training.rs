@@ -157,6 +157,15 @@ pub fn run_learner(
     let mut net = net_config_sized(opts.run.env, opts.run.method, sizes);
     net.std_head = c.std_head;
     net.initial_std = c.initial_std;
+    if let Some(n) = opts.run.rgb_grid
+        && !net.vocab.is_empty()
+    {
+        // The token baselines' vocabulary is the training set: here the ablation's grid.
+        net.vocab = actor::propsets::rgb_grid(n)
+            .into_iter()
+            .map(|c| proto::Proposition::instance("at", c.to_vec()))
+            .collect();
+    }
     net.grid_coordinates = c.grid_coordinates;
     net.grid_window = c.grid_window;
     if (c.grid_coordinates || c.grid_window > 0) && !matches!(net.obs, proto::ObsSpace::Grid { .. })
@@ -357,11 +366,25 @@ fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, LearnerError> 
         });
     }
     let ck = checkpoint::load(&opts.run.out).map_err(LearnerError::Checkpoint)?;
-    if ck.state.env != opts.run.env.name() || ck.state.method != opts.run.method.name() {
+    let grid = |g: Option<usize>| g.map_or(String::new(), |n| format!(" (--rgb-grid {n})"));
+    if ck.state.env != opts.run.env.name()
+        || ck.state.method != opts.run.method.name()
+        || ck.state.rgb_grid != opts.run.rgb_grid
+    {
         return Err(LearnerError::OtherRun {
             run: opts.run.out.clone(),
-            found: format!("{} on {}", ck.state.method, ck.state.env),
-            wanted: format!("{} on {}", opts.run.method, opts.run.env),
+            found: format!(
+                "{} on {}{}",
+                ck.state.method,
+                ck.state.env,
+                grid(ck.state.rgb_grid)
+            ),
+            wanted: format!(
+                "{} on {}{}",
+                opts.run.method,
+                opts.run.env,
+                grid(opts.run.rgb_grid)
+            ),
         });
     }
     ppo.load_weights(&ck.weights)?;
@@ -826,12 +849,15 @@ fn write_run_files(opts: &LearnerOptions, net: &policy::NetConfig) -> Result<(),
     let config = toml::to_string(&opts.run.config)
         .map_err(|e| LearnerError::Config(format!("serialising the configuration: {e}")))?;
     write("config.toml", config)?;
-    let run_info = serde_json::json!({
+    let mut run_info = serde_json::json!({
         "env": opts.run.env.name(),
         "method": opts.run.method.name(),
         "seed": opts.run.seed,
         "props": format!("{:?}", opts.run.props).to_lowercase(),
     });
+    if let Some(n) = opts.run.rgb_grid {
+        run_info["rgb_grid"] = n.into();
+    }
     write("run.json", run_info.to_string())?;
     let net = serde_json::to_string_pretty(net)
         .map_err(|e| LearnerError::Config(format!("serialising the network: {e}")))?;
@@ -858,6 +884,7 @@ fn save(
         curricula: curricula.clone(),
         config: opts.run.config.clone(),
         props: format!("{:?}", opts.run.props).to_lowercase(),
+        rgb_grid: opts.run.rgb_grid,
     };
     checkpoint::save(
         &opts.run.out,

@@ -75,5 +75,6 @@ pub fn xyz_run(out: &Path, seed: u64, config: TrainConfig, resume: bool) -> Trai
         eval_every: 0,
         eval_episodes: 0,
         eval_unseen: false,
+        rgb_grid: None,
     }
 }
