@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use actor::EnvKind;
-use actor::propsets::{checkerboard, rgb_train_grid, rgb_unseen_grid, train_rads, unseen_rads};
+use actor::propsets::{checkerboard, rgb_grid, rgb_interleaved_grid, train_rads, unseen_rads};
 use nalgebra::DMatrix;
 use policy::inference::InferencePolicy;
 use proto::Proposition;
@@ -53,17 +53,19 @@ fn grid_side(arity: usize) -> usize {
 
 /// The propositions the analysis embeds for `env`: per predicate, its discrete training and
 /// unseen sets where the environment has them (RGB colours, FalloutWorld cells and
-/// thresholds), a regular grid of its domain otherwise.
-pub fn parameter_grid(env: EnvKind) -> Vec<(Proposition, PointSet)> {
+/// thresholds; an RGB run of the number-of-propositions ablation its `rgb_grid` and the grid
+/// interleaved within it), a regular grid of its domain otherwise.
+pub fn parameter_grid(env: EnvKind, rgb_grid_side: Option<usize>) -> Vec<(Proposition, PointSet)> {
     let mut out = Vec::new();
     for &(name, arity) in env.predicates() {
         let mut push = |params: Vec<f64>, set| out.push((Proposition::instance(name, params), set));
         match (env, name) {
             (EnvKind::RgbZone, "at") => {
-                rgb_train_grid()
+                let n = rgb_grid_side.unwrap_or(11);
+                rgb_grid(n)
                     .into_iter()
                     .for_each(|c| push(c.to_vec(), PointSet::Train));
-                rgb_unseen_grid()
+                rgb_interleaved_grid(n)
                     .into_iter()
                     .for_each(|c| push(c.to_vec(), PointSet::Unseen));
             }
@@ -237,8 +239,12 @@ pub struct PcaReport {
 }
 
 /// Embeds `env`'s parameter grid with `policy` and runs the PCAs.
-pub fn embedding_pca(policy: &InferencePolicy, env: EnvKind) -> Result<PcaReport, String> {
-    let grid = parameter_grid(env);
+pub fn embedding_pca(
+    policy: &InferencePolicy,
+    env: EnvKind,
+    rgb_grid_side: Option<usize>,
+) -> Result<PcaReport, String> {
+    let grid = parameter_grid(env, rgb_grid_side);
     let props: Vec<Proposition> = grid.iter().map(|(p, _)| p.clone()).collect();
     let embeddings = policy.proposition_embeddings(&props)?;
     let as_f64 = |e: &Vec<f32>| e.iter().map(|&v| f64::from(v)).collect::<Vec<f64>>();
@@ -471,7 +477,7 @@ mod tests {
     #[test]
     fn grids_cover_each_environments_sets() {
         let count = |env, set| {
-            parameter_grid(env)
+            parameter_grid(env, None)
                 .iter()
                 .filter(|(_, s)| *s == set)
                 .count()
@@ -481,10 +487,14 @@ mod tests {
         assert_eq!(count(EnvKind::Fallout, PointSet::Unseen), 226);
         assert_eq!(count(EnvKind::RgbZone, PointSet::Train), 1331);
         assert_eq!(count(EnvKind::RgbZone, PointSet::Unseen), 1000);
+        // An ablation run's own grid and the one interleaved within it.
+        let ablation = parameter_grid(EnvKind::RgbZone, Some(3));
+        let sets = |set| ablation.iter().filter(|(_, s)| *s == set).count();
+        assert_eq!((sets(PointSet::Train), sets(PointSet::Unseen)), (27, 64));
         assert_eq!(count(EnvKind::Xyz, PointSet::Grid), 729);
         assert_eq!(count(EnvKind::Xyxy, PointSet::Grid), 441);
         // Grid corners are the domain's.
-        let xyz = parameter_grid(EnvKind::Xyz);
+        let xyz = parameter_grid(EnvKind::Xyz, None);
         assert_eq!(xyz[0].0.params, vec![-1.0, -1.0, -1.0]);
         assert_eq!(xyz[728].0.params, vec![1.0, 1.0, 1.0]);
     }
@@ -493,7 +503,7 @@ mod tests {
     fn a_fresh_fallout_network_gives_one_panel_per_predicate() {
         let net = crate::setup::net_config(EnvKind::Fallout, policy::Method::Plato, false);
         let policy = InferencePolicy::new(net, 3);
-        let report = embedding_pca(&policy, EnvKind::Fallout).unwrap();
+        let report = embedding_pca(&policy, EnvKind::Fallout, None).unwrap();
         let names: Vec<&str> = report
             .predicates
             .iter()
@@ -516,7 +526,7 @@ mod tests {
     fn position_token_methods_have_no_proposition_embeddings() {
         let net = crate::setup::net_config(EnvKind::Xyz, policy::Method::DeepltlNaive, false);
         let policy = InferencePolicy::new(net, 1);
-        let err = embedding_pca(&policy, EnvKind::Xyz).unwrap_err();
+        let err = embedding_pca(&policy, EnvKind::Xyz, None).unwrap_err();
         assert!(err.contains("no proposition embeddings"), "{err}");
     }
 }

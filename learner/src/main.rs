@@ -420,7 +420,7 @@ fn run(cli: Cli) -> Result<(), String> {
             .map_err(|e| format!("{}: {e}", run.join("net.json").display()))?;
             let env = env_of(&run)?;
             let policy = load_policy(&net, &checkpoint::select_weights(&run, &weights)?)?;
-            let rep = learner::analysis::embedding_pca(&policy, env)?;
+            let rep = learner::analysis::embedding_pca(&policy, env, rgb_grid_of(&run)?)?;
             if let Some(dir) = pca.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir)
                     .map_err(|e| format!("creating {}: {e}", dir.display()))?;
