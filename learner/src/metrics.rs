@@ -357,32 +357,8 @@ impl MetricsLog {
     }
 }
 
-/// A chart of success in [0, 1] against environment steps up to `max_step`, with its caption,
-/// axis descriptions and mesh when fonts are available (`text`).
-pub(crate) fn success_axes<'a, 'b>(
-    area: &'a plotters::drawing::DrawingArea<
-        plotters::prelude::BitMapBackend<'b>,
-        plotters::coord::Shift,
-    >,
-    caption: &str,
-    max_step: f64,
-    y_desc: Option<&str>,
-    text: bool,
-) -> Result<
-    plotters::prelude::ChartContext<
-        'a,
-        plotters::prelude::BitMapBackend<'b>,
-        plotters::prelude::Cartesian2d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
-    String,
-> {
-    step_axes(area, caption, max_step, 1.0, y_desc, text)
-}
-
-/// A chart of a figure in `[0, y_max]` against environment steps up to `max_step`.
+/// A chart of a figure in `[0, y_max]` against environment steps up to `max_step`, with its
+/// caption, axis descriptions and mesh when fonts are available (`text`).
 pub(crate) fn step_axes<'a, 'b>(
     area: &'a plotters::drawing::DrawingArea<
         plotters::prelude::BitMapBackend<'b>,
@@ -441,10 +417,11 @@ pub fn plot(rows: &[Row], title: &str, path: &Path) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let (top, bottom) = root.split_vertically(380);
     let max_step = rows.last().map_or(1, |r| r.step).max(1) as f64;
-    let mut chart = success_axes(
+    let mut chart = step_axes(
         &top,
         &format!("{title}: success rate (blue: training, red: templates)"),
         max_step,
+        1.0,
         None,
         text,
     )?;

@@ -517,17 +517,22 @@ fn gathered_grid_convolutions_equal_burn_conv2d() {
     }
 }
 
-#[test]
-fn grid_coordinates_reach_the_heads_and_keep_exact_gradients() {
-    let mut cfg = config(
+/// A PlatoLTL network for two-channel `h × w` grids (FalloutWorld's layout) and 5 actions.
+fn grid_config(h: usize, w: usize) -> NetConfig {
+    config(
         Method::Plato,
         ObsSpace::Grid {
             channels: 2,
-            height: 11,
-            width: 11,
+            height: h,
+            width: w,
         },
         ActionSpace::Discrete { n: 5 },
-    );
+    )
+}
+
+#[test]
+fn grid_coordinates_reach_the_heads_and_keep_exact_gradients() {
+    let mut cfg = grid_config(11, 11);
     cfg.grid_coordinates = true;
     let plain = policy::observation::ObservationModule::new(
         &NetConfig {
@@ -548,15 +553,7 @@ fn grid_coordinates_reach_the_heads_and_keep_exact_gradients() {
 fn grid_centroids_are_each_channels_mean_cell() {
     let dev = device();
     let (h, w) = (11usize, 13usize);
-    let mut cfg = config(
-        Method::Plato,
-        ObsSpace::Grid {
-            channels: 2,
-            height: h,
-            width: w,
-        },
-        ActionSpace::Discrete { n: 5 },
-    );
+    let mut cfg = grid_config(h, w);
     cfg.grid_coordinates = true;
     let module = policy::observation::ObservationModule::new(&cfg, &dev);
     let mut rows = Vec::new();
@@ -626,15 +623,7 @@ fn grid_centroids_are_each_channels_mean_cell() {
 fn grid_window_is_the_cells_around_the_agent_with_the_walls_marked() {
     let dev = device();
     let (h, w, r) = (11usize, 13usize, 2usize);
-    let mut cfg = config(
-        Method::Plato,
-        ObsSpace::Grid {
-            channels: 2,
-            height: h,
-            width: w,
-        },
-        ActionSpace::Discrete { n: 5 },
-    );
+    let mut cfg = grid_config(h, w);
     cfg.grid_window = r;
     cfg.grid_coordinates = true;
     let module = policy::observation::ObservationModule::new(&cfg, &dev);
