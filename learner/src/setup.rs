@@ -1,16 +1,17 @@
 //! From an environment name and a method to the network configuration: spaces, predicates,
 //! the token vocabulary (the training propositions) and the naive baselines' parameter slots.
 
-use actor::propsets::{checkerboard, rgb_train_grid, train_rads};
+use actor::propsets::{checkerboard, rgb_grid, train_rads};
 use actor::{AnyEnv, Env, EnvKind};
 use policy::{Method, NetConfig, Sizes};
 use proto::Proposition;
 
 /// The training propositions of an environment, the vocabulary of token-based methods.
-/// XYZEnv and XYXYEnv train on continuous parameters, so they have none.
-pub fn training_vocabulary(env: EnvKind) -> Vec<Proposition> {
+/// XYZEnv and XYXYEnv train on continuous parameters, so they have none. RGBZoneEnv's is
+/// the 11³ grid, or the `rgb_grid` side's of the number-of-propositions ablation.
+pub fn training_vocabulary(env: EnvKind, rgb_grid_side: Option<usize>) -> Vec<Proposition> {
     match env {
-        EnvKind::RgbZone => rgb_train_grid()
+        EnvKind::RgbZone => rgb_grid(rgb_grid_side.unwrap_or(11))
             .into_iter()
             .map(|c| Proposition::instance("at", c.to_vec()))
             .collect(),
@@ -77,7 +78,7 @@ pub fn net_config_sized(env: EnvKind, method: Method, sizes: Sizes) -> NetConfig
         vocab: if method.uses_position_tokens() || method == Method::Plato {
             Vec::new()
         } else {
-            training_vocabulary(env)
+            training_vocabulary(env, None)
         },
         max_props: max_template_props(env),
         max_true: max_true(env),
@@ -95,9 +96,9 @@ mod tests {
 
     #[test]
     fn vocabularies_and_slots_follow_the_paper() {
-        assert_eq!(training_vocabulary(EnvKind::RgbZone).len(), 1331);
+        assert_eq!(training_vocabulary(EnvKind::RgbZone, None).len(), 1331);
         // 221 checkerboard cells and 7 thresholds: 228 training propositions.
-        assert_eq!(training_vocabulary(EnvKind::Fallout).len(), 228);
+        assert_eq!(training_vocabulary(EnvKind::Fallout, None).len(), 228);
         assert_eq!(max_template_props(EnvKind::Xyz), 9);
         let c = net_config(EnvKind::Fallout, Method::Deepltl, true);
         assert_eq!(c.num_tokens(), 229);
@@ -113,7 +114,7 @@ mod tests {
             }
             // The discrete training sets fill their domains: every parameter lands in
             // [−1, 1] and both ends are reached.
-            let vocab = training_vocabulary(env);
+            let vocab = training_vocabulary(env, None);
             for spec in &c.predicates {
                 let seen: Vec<f64> = vocab
                     .iter()

@@ -157,24 +157,14 @@ pub fn run_learner(
     let mut net = net_config_sized(opts.run.env, opts.run.method, sizes);
     net.std_head = c.std_head;
     net.initial_std = c.initial_std;
-    if let Some(n) = opts.run.rgb_grid
-        && !net.vocab.is_empty()
-    {
-        // The token baselines' vocabulary is the training set: here the ablation's grid.
-        net.vocab = actor::propsets::rgb_grid(n)
-            .into_iter()
-            .map(|c| proto::Proposition::instance("at", c.to_vec()))
-            .collect();
+    if !net.vocab.is_empty() {
+        // The token baselines' vocabulary is the training set, the ablation's grid included.
+        net.vocab = crate::setup::training_vocabulary(opts.run.env, opts.run.rgb_grid);
     }
     net.grid_coordinates = c.grid_coordinates;
     net.grid_window = c.grid_window;
-    if (c.grid_coordinates || c.grid_window > 0) && !matches!(net.obs, proto::ObsSpace::Grid { .. })
-    {
-        return Err(LearnerError::Config(format!(
-            "grid_coordinates and grid_window need grid observations; {} observes {:?}",
-            opts.run.env, net.obs
-        )));
-    }
+    net.check_fits(net.obs, net.action, &net.predicates)
+        .map_err(|e| LearnerError::Config(format!("{}: {e}", opts.run.env)))?;
     let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.run.seed);
     let Start {
         mut update,

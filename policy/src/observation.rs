@@ -361,18 +361,16 @@ impl ObservationModule {
                 None => joined,
             };
         }
-        let mut parts = Vec::with_capacity(3);
+        let mut parts = vec![self.grid_convolutions(obs.clone())];
         if self.coordinates {
             parts.push(self.grid_centroids(obs.clone()));
         }
         if self.window > 0 {
-            parts.push(self.grid_window(obs.clone()));
+            parts.push(self.grid_window(obs));
         }
-        parts.insert(0, self.grid_convolutions(obs));
-        let flat = if parts.len() == 1 {
-            parts.remove(0)
-        } else {
-            Tensor::cat(parts, 1)
+        let flat = match parts.len() {
+            1 => parts.remove(0),
+            _ => Tensor::cat(parts, 1),
         };
         match params {
             Some(p) => Tensor::cat(vec![flat, p], 1),
