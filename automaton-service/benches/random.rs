@@ -15,91 +15,9 @@ use std::time::Instant;
 
 use automaton_service::{Options, translate_ltl};
 use proto::Ltl;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
-/// The operators of the generator, each at priority 1 (`randltl`'s default), atoms at 3.
-#[derive(Clone, Copy)]
-enum Op {
-    Not,
-    X,
-    F,
-    G,
-    And,
-    Or,
-    Implies,
-    Equiv,
-    Xor,
-    U,
-    R,
-    W,
-    M,
-}
-
-const UNARY: [Op; 4] = [Op::Not, Op::X, Op::F, Op::G];
-const ALL: [Op; 13] = [
-    Op::Not,
-    Op::X,
-    Op::F,
-    Op::G,
-    Op::And,
-    Op::Or,
-    Op::Implies,
-    Op::Equiv,
-    Op::Xor,
-    Op::U,
-    Op::R,
-    Op::W,
-    Op::M,
-];
-const ATOMS: [&str; 4] = ["a", "b", "c", "d"];
-
-/// A random formula of exactly `size` nodes (a leaf is 1, an operator 1 plus its operands).
-fn random_formula(rng: &mut ChaCha8Rng, size: usize) -> Ltl {
-    if size <= 1 {
-        // Atoms at priority 3 each, true and false at 1.
-        let k = rng.random_range(0..ATOMS.len() * 3 + 2);
-        return match k {
-            k if k < ATOMS.len() * 3 => Ltl::atom(ATOMS[k / 3]),
-            k if k == ATOMS.len() * 3 => Ltl::True,
-            _ => Ltl::False,
-        };
-    }
-    let op = if size == 2 {
-        UNARY[rng.random_range(0..UNARY.len())]
-    } else {
-        ALL[rng.random_range(0..ALL.len())]
-    };
-    let b = Box::new;
-    let unary = |rng: &mut ChaCha8Rng| b(random_formula(rng, size - 1));
-    let binary = |rng: &mut ChaCha8Rng| {
-        let left = rng.random_range(1..size - 1);
-        (
-            b(random_formula(rng, left)),
-            b(random_formula(rng, size - 1 - left)),
-        )
-    };
-    match op {
-        Op::Not => Ltl::Not(unary(rng)),
-        Op::X => Ltl::Next(unary(rng)),
-        Op::F => Ltl::Finally(unary(rng)),
-        Op::G => Ltl::Globally(unary(rng)),
-        _ => {
-            let (x, y) = binary(rng);
-            match op {
-                Op::And => Ltl::And(vec![*x, *y]),
-                Op::Or => Ltl::Or(vec![*x, *y]),
-                Op::Implies => Ltl::Implies(x, y),
-                Op::Equiv => Ltl::Equiv(x, y),
-                Op::Xor => Ltl::Xor(x, y),
-                Op::U => Ltl::Until(x, y),
-                Op::R => Ltl::Release(x, y),
-                Op::W => Ltl::WeakUntil(x, y),
-                _ => Ltl::StrongRelease(x, y),
-            }
-        }
-    }
-}
+#[path = "../tests/common/randltl.rs"]
+mod randltl;
 
 fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
     std::env::var(name)
@@ -132,13 +50,7 @@ fn spot_sizes(texts: &[String]) -> Option<Vec<Option<usize>>> {
 fn main() {
     let n: usize = env_or("RANDOM_N", 400);
     let seed: u64 = env_or("RANDOM_SEED", 1);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let formulas: Vec<Ltl> = (0..n)
-        .map(|_| {
-            let size = rng.random_range(15..=30);
-            random_formula(&mut rng, size)
-        })
-        .collect();
+    let formulas: Vec<Ltl> = randltl::random_formulas(seed, n);
     let texts: Vec<String> = formulas.iter().map(|f| f.to_string()).collect();
 
     let mut ours = Vec::with_capacity(n);
@@ -148,6 +60,7 @@ fn main() {
         let start = Instant::now();
         let options = Options {
             unsimplified: std::env::var_os("RANDOM_UNSIMPLIFIED").is_some(),
+            unreduced: std::env::var_os("RANDOM_UNREDUCED").is_some(),
             ..Options::default()
         };
         let states = match translate_ltl(f, text, &options) {

@@ -32,6 +32,9 @@ pub struct Options {
     /// Translate the formula as written, without the rewrites of [`crate::simplify`] (for
     /// comparison; the default simplifies).
     pub unsimplified: bool,
+    /// Stop at the bisimulation quotient, without the language-equivalence merges of
+    /// [`crate::reduce`] (for comparison; the default reduces).
+    pub unreduced: bool,
 }
 
 impl Options {
@@ -318,8 +321,11 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
 /// in order.
 fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba {
     let live = live_states(&raw);
-    let graph = live_graph(tr, &raw, &live);
-    let blocks = bisimulation_blocks(tr, &graph);
+    let mut graph = live_graph(tr, &raw, &live);
+    let mut blocks = bisimulation_blocks(tr, &graph);
+    if !options.unreduced {
+        blocks = language_quotient(tr, &mut graph, &blocks);
+    }
     let numbering = number_blocks(&raw, &live, &graph, &blocks);
     let (mut states, formulas) = explicit_states(tr, &raw, &graph, &blocks, &numbering);
     let (comps, accepting_comps) = mark_sccs(&mut states);
@@ -421,6 +427,8 @@ struct Blocks {
     block: Vec<usize>,
     /// How many blocks there are.
     count: usize,
+    /// A live raw state of each block, whose edges stand for the block's.
+    rep: Vec<usize>,
 }
 
 /// Pass 3, bisimulation quotient: splits the live states by signature until no block splits.
@@ -466,9 +474,66 @@ fn bisimulation_blocks(tr: &mut Translator, graph: &LiveGraph) -> Blocks {
         }
         nblocks = count;
     }
+    let mut rep: Vec<usize> = vec![usize::MAX; nblocks];
+    for &i in &graph.ids {
+        if rep[block[i]] == usize::MAX {
+            rep[block[i]] = i;
+        }
+    }
     Blocks {
         block,
         count: nblocks,
+        rep,
+    }
+}
+
+/// Pass 3b, language-equivalence merges ([`crate::reduce`]) on the bisimulation quotient: the
+/// coarser partition, each block standing for the representative the merges kept, and the
+/// representatives' pruned ε-jumps written back into `graph`.
+fn language_quotient(tr: &mut Translator, graph: &mut LiveGraph, blocks: &Blocks) -> Blocks {
+    let (block, rep) = (&blocks.block, &blocks.rep);
+    let mut edges: Vec<Vec<(usize, bool, Node)>> = Vec::with_capacity(blocks.count);
+    let mut epsilon: Vec<Vec<usize>> = Vec::with_capacity(blocks.count);
+    for &r in rep {
+        let mut out: Vec<(usize, bool, Node)> = Vec::new();
+        for &(t, a, l) in &graph.edges[r] {
+            let b = block[t];
+            if let Some(slot) = out.iter_mut().find(|(bb, aa, _)| *bb == b && *aa == a) {
+                slot.2 = tr.bdd.or(slot.2, l);
+            } else {
+                out.push((b, a, l));
+            }
+        }
+        if graph.sink_label[r] != FALSE {
+            out.push((crate::reduce::SINK, false, graph.sink_label[r]));
+        }
+        edges.push(out);
+        let mut eps: Vec<usize> = graph.epsilon[r].iter().map(|&t| block[t]).collect();
+        eps.sort_unstable();
+        eps.dedup();
+        epsilon.push(eps);
+    }
+    let mut q = crate::reduce::Quotient::new(edges, epsilon);
+    crate::reduce::reduce(tr, &mut q);
+    // Renumber the kept blocks; write the kept jumps back into the representatives.
+    let mut new_id: Vec<usize> = vec![usize::MAX; blocks.count];
+    let mut new_rep: Vec<usize> = Vec::new();
+    for b in 0..blocks.count {
+        if q.find(b) == b {
+            new_id[b] = new_rep.len();
+            new_rep.push(rep[b]);
+            let kept: Vec<usize> = q.epsilon[b].iter().map(|&t| q.find(t)).collect();
+            graph.epsilon[rep[b]].retain(|&t| kept.contains(&q.find(block[t])));
+        }
+    }
+    let merged: Vec<usize> = block
+        .iter()
+        .map(|&b| if b == SINK { SINK } else { new_id[q.find(b)] })
+        .collect();
+    Blocks {
+        block: merged,
+        count: new_rep.len(),
+        rep: new_rep,
     }
 }
 
@@ -487,12 +552,7 @@ struct Numbering {
 /// Pass 4, numbering: the blocks breadth-first from the initial state, the sink last.
 fn number_blocks(raw: &Raw, live: &[bool], graph: &LiveGraph, blocks: &Blocks) -> Numbering {
     let block = &blocks.block;
-    let mut rep: Vec<usize> = vec![usize::MAX; blocks.count];
-    for &i in &graph.ids {
-        if rep[block[i]] == usize::MAX {
-            rep[block[i]] = i;
-        }
-    }
+    let rep = blocks.rep.clone();
     let mut order: Vec<usize> = Vec::new();
     let mut id_of_block: Vec<usize> = vec![usize::MAX; blocks.count];
     let mut queue = VecDeque::new();

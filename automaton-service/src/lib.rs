@@ -11,6 +11,7 @@
 //! - [`constraints`]: alphabet constraints stated by environments;
 //! - [`automaton`]: the finished automaton (its passes: live states, bisimulation, SCCs),
 //!   stepping;
+//! - [`reduce`]: language-equivalence merges and ε-jump pruning after the bisimulation;
 //! - [`graph`]: strongly connected components, iteratively;
 //! - [`sequences`]: reach-avoid sequences from any state (the paper's Algorithm 1);
 //! - [`minimize`]: small Boolean formulae for edge labels;
@@ -36,6 +37,7 @@ pub mod graph;
 pub mod ldba;
 pub mod minimize;
 pub mod output;
+pub mod reduce;
 pub mod semantics;
 pub mod sequences;
 pub mod service;

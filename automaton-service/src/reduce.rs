@@ -1,0 +1,680 @@
+//! Language-equivalence reductions after the bisimulation quotient: states that accept the same
+//! words but are not bisimilar (their breakpoint bookkeeping or their G-set guesses differ) are
+//! merged where that provably keeps every state's language.
+//!
+//! Two facts make the merges sound:
+//! - **Redirection** (the classic quotient argument for ω-automata, e.g. Etessami, Wilke and
+//!   Schuller's "Fair simulation relations, parity games and state space reduction", §5):
+//!   with `L(p) = L(q)` and `q` unreachable from `p`, sending every edge that entered `q` to `p`
+//!   changes no state's language. Nothing reachable from `p` entered `q`, so a run takes a
+//!   redirected edge at most once and from then on runs in an unchanged automaton. (Without the
+//!   reachability condition a cycle through `p` and `q` can lose its Büchi mark.)
+//! - **Bisimulation up to language** on the nondeterministic part: there no edge is accepting
+//!   (edges into safety states lead into the deterministic region below), so an accepting run
+//!   leaves it after finitely many steps; two states whose letter edges match up to related
+//!   targets and whose ε-jumps reach the same set of language classes accept the same words.
+//!
+//! Languages of the deterministic region (the accepting component and the initial component's
+//! safety states: ε-free and closed) are compared exactly, on the product of two runs: `L(a) ⊆
+//! L(b)` fails iff some reachable cycle takes `a`'s mark and never `b`'s, or `b` falls into the
+//! rejecting sink while `a` is still live. Random lasso words only pick the candidate pairs.
+//! The same test prunes ε-jumps whose target language lies inside another jump's.
+
+use rustc_hash::{FxHashMap, FxHashSet};
+
+use crate::bdd::{FALSE, Node};
+use crate::graph::tarjan;
+use crate::ldba::Translator;
+
+/// A target standing for the rejecting sink.
+pub(crate) const SINK: usize = usize::MAX;
+
+/// Words per signature: enough that unequal languages almost never share one.
+const WORDS: usize = 48;
+/// Longest lasso (prefix and loop together) of a signature word.
+const WORD_LEN: usize = 8;
+/// Product pairs one exact comparison may explore before it answers "not shown".
+const PAIR_LIMIT: usize = 50_000;
+
+/// The bisimulation quotient as a graph of blocks, with the merges made so far.
+pub(crate) struct Quotient {
+    /// Letter edges `(target block or SINK, mark, label)`, labels within the alphabet.
+    pub edges: Vec<Vec<(usize, bool, Node)>>,
+    /// ε-jump targets.
+    pub epsilon: Vec<Vec<usize>>,
+    /// Union-find parent: a merged block points at the block that stands for it.
+    alias: Vec<usize>,
+}
+
+impl Quotient {
+    pub fn new(edges: Vec<Vec<(usize, bool, Node)>>, epsilon: Vec<Vec<usize>>) -> Self {
+        let n = edges.len();
+        Quotient {
+            edges,
+            epsilon,
+            alias: (0..n).collect(),
+        }
+    }
+
+    /// The block that now stands for `b`.
+    pub fn find(&self, b: usize) -> usize {
+        find(&self.alias, b)
+    }
+
+    fn len(&self) -> usize {
+        self.edges.len()
+    }
+
+    fn successors(&self, b: usize) -> impl Iterator<Item = usize> + '_ {
+        self.edges[b]
+            .iter()
+            .map(|e| e.0)
+            .chain(self.epsilon[b].iter().copied())
+            .filter(|&t| t != SINK)
+            .map(|t| self.find(t))
+    }
+
+    /// The blocks reachable from `p` (itself included) in the current graph.
+    fn reachable(&self, p: usize) -> FxHashSet<usize> {
+        let mut seen = FxHashSet::default();
+        let mut stack = vec![p];
+        while let Some(v) = stack.pop() {
+            if seen.insert(v) {
+                stack.extend(self.successors(v));
+            }
+        }
+        seen
+    }
+}
+
+/// The block standing for `b` under the merges of `alias`.
+fn find(alias: &[usize], mut b: usize) -> usize {
+    if b == SINK {
+        return SINK;
+    }
+    while alias[b] != b {
+        b = alias[b];
+    }
+    b
+}
+
+/// Runs the reductions; afterwards [`Quotient::find`] gives each block's representative and
+/// `epsilon` has lost the pruned jumps.
+pub(crate) fn reduce(tr: &mut Translator, q: &mut Quotient) {
+    let det = deterministic_region(q);
+    let classes = language_classes(tr, q, &det);
+    merge_by_redirection(tr, q, &classes);
+    merge_verified(tr, q, &classes);
+    prune_jumps(tr, q, &det);
+    merge_nondeterministic(tr, q, &det, &classes);
+}
+
+/// The blocks with no ε-jump all of whose successors are such blocks (greatest fixpoint): the
+/// deterministic, closed region whose languages can be compared exactly.
+fn deterministic_region(q: &Quotient) -> Vec<bool> {
+    let n = q.len();
+    let mut det: Vec<bool> = (0..n).map(|b| q.epsilon[b].is_empty()).collect();
+    loop {
+        let mut changed = false;
+        for b in 0..n {
+            if det[b] && q.successors(b).any(|t| !det[t]) {
+                det[b] = false;
+                changed = true;
+            }
+        }
+        if !changed {
+            return det;
+        }
+    }
+}
+
+/// A small deterministic generator (SplitMix64): signatures must not depend on a global seed.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+/// A random letter of the alphabet: a random walk down the alphabet's BDD, free atoms random.
+fn random_letter(tr: &Translator, rng: &mut SplitMix) -> Vec<bool> {
+    let n = tr.n_atoms as usize;
+    let mut letter: Vec<bool> = (0..n).map(|_| rng.next() & 1 == 1).collect();
+    let mut f = tr.care;
+    while !tr.bdd.is_terminal(f) {
+        let Some(v) = tr.bdd.top(f) else { break };
+        let (lo, hi) = (tr.bdd.low(f), tr.bdd.high(f));
+        let take_hi = if lo == FALSE {
+            true
+        } else if hi == FALSE {
+            false
+        } else {
+            rng.next() & 1 == 1
+        };
+        if let Some(slot) = letter.get_mut(v as usize) {
+            *slot = take_hi;
+        }
+        f = if take_hi { hi } else { lo };
+    }
+    letter
+}
+
+/// The partition of the deterministic region by language: candidates share a signature on
+/// random lasso words, then each is compared exactly with its class's first member.
+/// `classes[b]` is the class of block `b` (`usize::MAX` outside the region).
+fn language_classes(tr: &mut Translator, q: &Quotient, det: &[bool]) -> Vec<usize> {
+    let n = q.len();
+    let members: Vec<usize> = (0..n).filter(|&b| det[b]).collect();
+    let mut classes = vec![usize::MAX; n];
+    if members.len() < 2 {
+        for (i, &b) in members.iter().enumerate() {
+            classes[b] = i;
+        }
+        return classes;
+    }
+    let mut rng = SplitMix(0x5eed);
+    let mut signature: Vec<Vec<u64>> = vec![vec![0; WORDS.div_ceil(64)]; n];
+    for w in 0..WORDS {
+        let len = 1 + rng.below(WORD_LEN);
+        let loop_start = rng.below(len);
+        let letters: Vec<Vec<bool>> = (0..len).map(|_| random_letter(tr, &mut rng)).collect();
+        for (b, accepted) in accepting_runs(tr, q, det, &letters, loop_start) {
+            if accepted {
+                signature[b][w / 64] |= 1 << (w % 64);
+            }
+        }
+    }
+    let mut by_signature: FxHashMap<&[u64], Vec<usize>> = FxHashMap::default();
+    for &b in &members {
+        by_signature.entry(&signature[b]).or_default().push(b);
+    }
+    let mut groups: Vec<Vec<usize>> = by_signature.into_values().collect();
+    groups.sort_unstable();
+    let mut next_class = 0;
+    for group in groups {
+        // Representatives of the classes found in this group so far.
+        let mut reps: Vec<usize> = Vec::new();
+        for b in group {
+            let class = reps
+                .iter()
+                .find(|&&r| compare(tr, q, r, b) == Some((true, true)))
+                .map(|&r| classes[r]);
+            match class {
+                Some(c) => classes[b] = c,
+                None => {
+                    classes[b] = next_class;
+                    next_class += 1;
+                    reps.push(b);
+                }
+            }
+        }
+    }
+    classes
+}
+
+/// Whether each block of the deterministic region accepts the lasso `letters[..loop_start] ·
+/// letters[loop_start..]^ω`: each run is a path in the finite graph of (block, position).
+fn accepting_runs(
+    tr: &mut Translator,
+    q: &Quotient,
+    det: &[bool],
+    letters: &[Vec<bool>],
+    loop_start: usize,
+) -> Vec<(usize, bool)> {
+    let len = letters.len();
+    let n = q.len();
+    let node = |b: usize, i: usize| b * len + i;
+    // Successor of each product node, with the mark; None: the sink.
+    let mut next: Vec<Option<(usize, bool)>> = vec![None; n * len];
+    for b in (0..n).filter(|&b| det[b]) {
+        for (i, letter) in letters.iter().enumerate() {
+            tr.bdd.meter().tick();
+            let succ_i = if i + 1 < len { i + 1 } else { loop_start };
+            let edge = q.edges[b].iter().find(|e| {
+                tr.bdd
+                    .eval(e.2, |v| letter.get(v as usize).copied().unwrap_or(false))
+            });
+            next[node(b, i)] = match edge {
+                Some(&(t, mark, _)) if t != SINK => Some((node(q.find(t), succ_i), mark)),
+                _ => None,
+            };
+        }
+    }
+    // 0: unknown, 1: on the current path, 2: decided.
+    let mut state = vec![0u8; n * len];
+    let mut value = vec![false; n * len];
+    for b in (0..n).filter(|&b| det[b]) {
+        let start = node(b, 0);
+        let mut path: Vec<usize> = Vec::new();
+        let mut v = Some(start);
+        let result = loop {
+            let Some(x) = v else { break false };
+            match state[x] {
+                2 => break value[x],
+                1 => {
+                    // A cycle: from x's place on the path to its end.
+                    let at = path.iter().position(|&y| y == x).unwrap_or(0);
+                    let acc = path[at..].iter().any(|&y| next[y].is_some_and(|(_, m)| m));
+                    for &y in &path[at..] {
+                        state[y] = 2;
+                        value[y] = acc;
+                    }
+                    path.truncate(at);
+                    break acc;
+                }
+                _ => {
+                    state[x] = 1;
+                    path.push(x);
+                    v = next[x].map(|(t, _)| t);
+                }
+            }
+        };
+        for y in path {
+            state[y] = 2;
+            value[y] = result;
+        }
+    }
+    (0..n)
+        .filter(|&b| det[b])
+        .map(|b| (b, value[node(b, 0)]))
+        .collect()
+}
+
+/// Exact language inclusion both ways between two blocks of the deterministic region:
+/// `(L(a) ⊆ L(b), L(b) ⊆ L(a))`, or `None` past [`PAIR_LIMIT`] product pairs.
+fn compare(tr: &mut Translator, q: &Quotient, a: usize, b: usize) -> Option<(bool, bool)> {
+    if a == b {
+        return Some((true, true));
+    }
+    compare_views(tr, q, (&q.alias, a), (&q.alias, b))
+}
+
+/// [`compare`] between block `a` of the automaton merged by `alias_a` and block `b` of the
+/// one merged by `alias_b` (the same edges, other merges).
+fn compare_views(
+    tr: &mut Translator,
+    q: &Quotient,
+    (alias_a, a): (&[usize], usize),
+    (alias_b, b): (&[usize], usize),
+) -> Option<(bool, bool)> {
+    let mut index: FxHashMap<(usize, usize), usize> = FxHashMap::default();
+    let mut pairs: Vec<(usize, usize)> = vec![(a, b)];
+    index.insert((a, b), 0);
+    // (from, to, a's mark, b's mark)
+    let mut edges: Vec<(usize, usize, bool, bool)> = Vec::new();
+    let (mut a_in_b, mut b_in_a) = (true, true);
+    let mut i = 0;
+    while i < pairs.len() {
+        let (x, y) = pairs[i];
+        tr.bdd.meter().tick();
+        for ex in q.edges[x].clone() {
+            for ey in q.edges[y].clone() {
+                if tr.bdd.and(ex.2, ey.2) == FALSE {
+                    continue;
+                }
+                let (tx, ty) = (find(alias_a, ex.0), find(alias_b, ey.0));
+                match (tx == SINK, ty == SINK) {
+                    (true, true) => continue,
+                    // The other side is live, so its language is not empty.
+                    (true, false) => {
+                        b_in_a = false;
+                        continue;
+                    }
+                    (false, true) => {
+                        a_in_b = false;
+                        continue;
+                    }
+                    _ => {}
+                }
+                let j = match index.get(&(tx, ty)) {
+                    Some(&j) => j,
+                    None => {
+                        if pairs.len() >= PAIR_LIMIT {
+                            return None;
+                        }
+                        index.insert((tx, ty), pairs.len());
+                        pairs.push((tx, ty));
+                        pairs.len() - 1
+                    }
+                };
+                edges.push((i, j, ex.1, ey.1));
+            }
+        }
+        if !a_in_b && !b_in_a {
+            return Some((false, false));
+        }
+        i += 1;
+    }
+    let mut out: Vec<Vec<(usize, bool, bool)>> = vec![Vec::new(); pairs.len()];
+    for &(f, t, ma, mb) in &edges {
+        out[f].push((t, ma, mb));
+    }
+    // L(a) ⊄ L(b) iff a cycle avoiding b's marks takes one of a's (and the dual).
+    let has_cycle_with =
+        |use_edge: &dyn Fn(bool, bool) -> bool, wanted: &dyn Fn(bool, bool) -> bool| -> bool {
+            let ids: Vec<usize> = (0..pairs.len()).collect();
+            let comps = tarjan(&ids, |v| {
+                out[v]
+                    .iter()
+                    .filter(|e| use_edge(e.1, e.2))
+                    .map(|e| e.0)
+                    .collect()
+            });
+            let mut comp = vec![0; pairs.len()];
+            for (ci, c) in comps.iter().enumerate() {
+                for &v in c {
+                    comp[v] = ci;
+                }
+            }
+            (0..pairs.len()).any(|v| {
+                out[v]
+                    .iter()
+                    .any(|e| use_edge(e.1, e.2) && wanted(e.1, e.2) && comp[e.0] == comp[v])
+            })
+        };
+    if a_in_b && has_cycle_with(&|_, mb| !mb, &|ma, _| ma) {
+        a_in_b = false;
+    }
+    if b_in_a && has_cycle_with(&|ma, _| !ma, &|_, mb| mb) {
+        b_in_a = false;
+    }
+    Some((a_in_b, b_in_a))
+}
+
+/// Merges each language class of the deterministic region by redirection: a member `p` that
+/// reaches no other member takes over every member it cannot reach; the members it reaches
+/// (its own SCC's, which redirection would not keep) try again among themselves.
+fn merge_by_redirection(tr: &mut Translator, q: &mut Quotient, classes: &[usize]) {
+    let mut by_class: FxHashMap<usize, Vec<usize>> = FxHashMap::default();
+    for (b, &c) in classes.iter().enumerate() {
+        if c != usize::MAX {
+            by_class.entry(c).or_default().push(b);
+        }
+    }
+    let mut groups: Vec<Vec<usize>> = by_class.into_values().filter(|g| g.len() > 1).collect();
+    groups.sort_unstable();
+    for mut group in groups {
+        while group.len() > 1 {
+            tr.bdd.meter().tick();
+            let reach: Vec<FxHashSet<usize>> = group.iter().map(|&p| q.reachable(p)).collect();
+            let bottom = (0..group.len()).find(|&i| {
+                group
+                    .iter()
+                    .enumerate()
+                    .all(|(j, &m)| j == i || !reach[i].contains(&m))
+            });
+            // Members that all reach each other (one SCC): none can take the others over.
+            let Some(i) = bottom.or_else(|| {
+                (0..group.len()).find(|&i| group.iter().any(|&m| !reach[i].contains(&m)))
+            }) else {
+                break;
+            };
+            let p = group[i];
+            let (merged, rest): (Vec<usize>, Vec<usize>) = group
+                .iter()
+                .partition(|&&m| m != p && !reach[i].contains(&m));
+            if merged.is_empty() {
+                break;
+            }
+            for m in merged {
+                q.alias[m] = p;
+            }
+            group = rest;
+        }
+    }
+}
+
+/// Merges the equivalent members that redirection left (they reach each other) where an exact
+/// check passes: with `m`'s incoming edges sent to `p`, `p` must keep its language. That
+/// suffices for every state, because a deterministic run that took a redirected edge goes on
+/// from `p` exactly as the old run went on from `m`, whose language is `p`'s.
+fn merge_verified(tr: &mut Translator, q: &mut Quotient, classes: &[usize]) {
+    let mut by_class: FxHashMap<usize, Vec<usize>> = FxHashMap::default();
+    for (b, &c) in classes.iter().enumerate() {
+        if c != usize::MAX && q.find(b) == b {
+            by_class.entry(c).or_default().push(b);
+        }
+    }
+    let mut groups: Vec<Vec<usize>> = by_class.into_values().filter(|g| g.len() > 1).collect();
+    groups.sort_unstable();
+    for group in groups {
+        let p = group[0];
+        for &m in &group[1..] {
+            let before = q.alias.clone();
+            q.alias[m] = p;
+            let kept = compare_views(tr, q, (&q.alias, p), (&before, p)) == Some((true, true));
+            if !kept {
+                q.alias = before;
+            }
+        }
+    }
+}
+
+/// Drops each ε-jump whose target's language lies within another jump's target's (for equal
+/// languages, the later one): the union, which is all a jump set means, stays the same.
+fn prune_jumps(tr: &mut Translator, q: &mut Quotient, det: &[bool]) {
+    for b in 0..q.len() {
+        if q.find(b) != b || q.epsilon[b].len() < 2 {
+            continue;
+        }
+        let mut targets: Vec<usize> = q.epsilon[b].iter().map(|&t| q.find(t)).collect();
+        targets.sort_unstable();
+        targets.dedup();
+        let mut keep = vec![true; targets.len()];
+        for i in 0..targets.len() {
+            for j in 0..targets.len() {
+                if i == j || !keep[j] || !det[targets[i]] || !det[targets[j]] {
+                    continue;
+                }
+                if let Some((i_in_j, j_in_i)) = compare(tr, q, targets[i], targets[j])
+                    && i_in_j
+                    && (!j_in_i || j < i)
+                {
+                    keep[i] = false;
+                    break;
+                }
+            }
+        }
+        q.epsilon[b] = targets
+            .into_iter()
+            .zip(keep)
+            .filter_map(|(t, k)| k.then_some(t))
+            .collect();
+    }
+}
+
+/// Bisimulation up to language on the blocks outside the deterministic region: targets inside
+/// it count by language class, ε-jumps as the set of their classes. Each class of the result
+/// merges into its first block.
+fn merge_nondeterministic(tr: &mut Translator, q: &mut Quotient, det: &[bool], classes: &[usize]) {
+    let n = q.len();
+    let ids: Vec<usize> = (0..n).filter(|&b| !det[b] && q.find(b) == b).collect();
+    if ids.len() < 2 {
+        return;
+    }
+    // Keys: nondeterministic blocks by their current partition block, deterministic ones by
+    // language class (offset past any block number), the sink apart.
+    let mut part: Vec<usize> = vec![0; n];
+    let key = |part: &[usize], t: usize| -> usize {
+        if t == SINK {
+            SINK
+        } else if det[t] {
+            n + classes[t]
+        } else {
+            part[t]
+        }
+    };
+    let mut count = 1;
+    type Signature = (Vec<(usize, bool, Node)>, Vec<usize>, usize);
+    loop {
+        let mut sigs: FxHashMap<Signature, usize> = FxHashMap::default();
+        let mut next = part.clone();
+        for &b in &ids {
+            tr.bdd.meter().tick();
+            let mut sig: Vec<(usize, bool, Node)> = Vec::new();
+            for &(t, m, l) in &q.edges[b] {
+                let k = key(&part, q.find(t));
+                if let Some(slot) = sig.iter_mut().find(|(kk, mm, _)| *kk == k && *mm == m) {
+                    slot.2 = tr.bdd.or(slot.2, l);
+                } else {
+                    sig.push((k, m, l));
+                }
+            }
+            sig.sort_unstable();
+            let mut eps: Vec<usize> = q.epsilon[b]
+                .iter()
+                .map(|&t| key(&part, q.find(t)))
+                .collect();
+            eps.sort_unstable();
+            eps.dedup();
+            let len = sigs.len();
+            next[b] = *sigs.entry((sig, eps, part[b])).or_insert(len);
+        }
+        let new_count = sigs.len();
+        part = next;
+        if new_count == count {
+            break;
+        }
+        count = new_count;
+    }
+    let mut first: FxHashMap<usize, usize> = FxHashMap::default();
+    for &b in &ids {
+        let p = *first.entry(part[b]).or_insert(b);
+        if p != b {
+            q.alias[b] = p;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formula::Arena;
+    use crate::ldba::Limits;
+    use proto::Proposition;
+
+    /// A translator over one atom `a`, and the labels `a` and `!a`.
+    fn one_atom() -> (Translator, Node, Node) {
+        let mut arena = Arena::new();
+        arena.atom_id(&Proposition::atom("a"));
+        let mut tr = Translator::new(arena, Limits::default());
+        let a = tr.bdd.var(0);
+        let not_a = tr.bdd.not(a);
+        (tr, a, not_a)
+    }
+
+    /// The cycle that breaks a plain quotient by language: `p –a→ q` unmarked, `q –a→ p`
+    /// marked. Both accept `a^ω`, but sending `q`'s incoming edge to `p` would leave `p` an
+    /// unmarked self-loop accepting nothing. Neither pass may merge them.
+    #[test]
+    fn equivalent_states_on_one_cycle_stay_apart() {
+        let (mut tr, a, not_a) = one_atom();
+        let mut q = Quotient::new(
+            vec![
+                vec![(1, false, a), (SINK, false, not_a)],
+                vec![(0, true, a), (SINK, false, not_a)],
+            ],
+            vec![Vec::new(), Vec::new()],
+        );
+        assert_eq!(compare(&mut tr, &q, 0, 1), Some((true, true)));
+        reduce(&mut tr, &mut q);
+        assert_ne!(q.find(0), q.find(1));
+    }
+
+    /// `q –a→ p` with `p` the `G a` loop: the same language, `q` unreachable from `p`, so `q`
+    /// is merged into `p`; an unequal state (`G F a`) is not.
+    #[test]
+    fn equivalent_states_in_other_sccs_merge() {
+        let (mut tr, a, not_a) = one_atom();
+        let mut q = Quotient::new(
+            vec![
+                vec![(0, true, a), (SINK, false, not_a)],
+                vec![(0, false, a), (SINK, false, not_a)],
+                vec![(2, true, a), (2, false, not_a)],
+            ],
+            vec![Vec::new(); 3],
+        );
+        reduce(&mut tr, &mut q);
+        assert_eq!(q.find(1), 0);
+        assert_eq!(q.find(2), 2);
+    }
+
+    /// Inclusion both ways, decided on the product: `G a` ⊆ `G F a` and not the converse.
+    #[test]
+    fn exact_inclusion_on_the_product() {
+        let (mut tr, a, not_a) = one_atom();
+        let q = Quotient::new(
+            vec![
+                // 0: G a
+                vec![(0, true, a), (SINK, false, not_a)],
+                // 1: G F a
+                vec![(1, true, a), (1, false, not_a)],
+                // 2 (with 3): marked only on an `a` right after an `a`, so it accepts the
+                // words with infinitely many `a a`: inside G F a, not equal to it.
+                vec![(2, true, a), (3, false, not_a)],
+                vec![(2, false, a), (3, false, not_a)],
+            ],
+            vec![Vec::new(); 4],
+        );
+        assert_eq!(compare(&mut tr, &q, 0, 1), Some((true, false)));
+        assert_eq!(compare(&mut tr, &q, 1, 0), Some((false, true)));
+        assert_eq!(compare(&mut tr, &q, 2, 1), Some((true, false)));
+        assert_eq!(compare(&mut tr, &q, 0, 2), Some((true, false)));
+    }
+
+    /// A jump into `G a` next to a jump into `G F a` adds nothing: it is pruned.
+    #[test]
+    fn jumps_into_included_languages_are_pruned() {
+        let (mut tr, a, not_a) = one_atom();
+        let any = tr.bdd.or(a, not_a);
+        let mut q = Quotient::new(
+            vec![
+                vec![(0, false, any)],
+                vec![(1, true, a), (SINK, false, not_a)],
+                vec![(2, true, a), (2, false, not_a)],
+            ],
+            vec![vec![1, 2], Vec::new(), Vec::new()],
+        );
+        reduce(&mut tr, &mut q);
+        assert_eq!(q.epsilon[0], vec![2]);
+    }
+
+    /// Two nondeterministic states that differ only in jumping to different but equivalent
+    /// accepting states are merged; a third jumping to another language is not.
+    #[test]
+    fn bisimulation_up_to_language_merges_guesses() {
+        let (mut tr, a, not_a) = one_atom();
+        let any = tr.bdd.or(a, not_a);
+        let mut q = Quotient::new(
+            vec![
+                vec![(0, false, any)],
+                vec![(1, false, any)],
+                vec![(2, false, any)],
+                // 3 and 4: G a, one of them through a transient first step; 5: G F a.
+                vec![(3, true, a), (SINK, false, not_a)],
+                vec![(3, false, a), (SINK, false, not_a)],
+                vec![(5, true, a), (5, false, not_a)],
+            ],
+            vec![
+                vec![3],
+                vec![4],
+                vec![5],
+                Vec::new(),
+                Vec::new(),
+                Vec::new(),
+            ],
+        );
+        reduce(&mut tr, &mut q);
+        assert_eq!(q.find(0), q.find(1));
+        assert_ne!(q.find(0), q.find(2));
+    }
+}

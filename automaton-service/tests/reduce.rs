@@ -1,0 +1,60 @@
+//! The language-equivalence reductions on the random-formula benchmark's own workload
+//! (`benches/random.rs`: 4 atoms, tree size 15–30, every operator), where they merge the most:
+//! each reduced automaton accepts exactly the models on random lasso words, is never larger
+//! than the bisimulation quotient it starts from, and the set as a whole shrinks.
+
+mod common;
+
+use automaton_service::semantics::{Lasso, accepts, holds};
+use automaton_service::{Options, translate_ltl};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[path = "common/randltl.rs"]
+mod randltl;
+
+const FORMULAS: usize = 300;
+const WORDS: usize = 60;
+
+fn random_lasso(rng: &mut ChaCha8Rng) -> Lasso {
+    let len = rng.random_range(1..=8);
+    Lasso {
+        letters: (0..len).map(|_| rng.random_range(0..16u64)).collect(),
+        loop_start: rng.random_range(0..len),
+    }
+}
+
+#[test]
+fn reduced_automata_of_random_formulae_are_exact_and_smaller() {
+    let props = common::props(4);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let unreduced = Options {
+        unreduced: true,
+        ..Options::default()
+    };
+    let (mut reduced_total, mut plain_total, mut smaller) = (0, 0, 0);
+    for f in randltl::random_formulas(3, FORMULAS) {
+        let text = f.to_string();
+        let ldba = translate_ltl(&f, &text, &Options::default()).expect("translation");
+        let plain = translate_ltl(&f, &text, &unreduced).expect("translation");
+        let (r, p) = (ldba.num_live_states(), plain.num_live_states());
+        assert!(r <= p, "{text}: {r} states reduced, {p} unreduced");
+        reduced_total += r;
+        plain_total += p;
+        smaller += usize::from(r < p);
+        for _ in 0..WORDS {
+            let w = random_lasso(&mut rng);
+            let want = holds(&f, &props, &w);
+            assert_eq!(
+                accepts(&ldba, &props, &w),
+                want,
+                "{text} on {w:?}: the semantics say {want}"
+            );
+        }
+    }
+    // The merges must actually happen on this workload, or the exactness above tests nothing.
+    assert!(
+        smaller >= FORMULAS / 10 && reduced_total * 10 < plain_total * 9,
+        "{smaller} of {FORMULAS} smaller, {reduced_total} states against {plain_total}"
+    );
+}
