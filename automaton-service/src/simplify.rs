@@ -8,7 +8,9 @@
 //!   goes, a disjunct implying another goes, contradictory conjuncts give `ff`, and the
 //!   binary temporal operators collapse when one side implies the other;
 //! - `F`/`G` merging (Spot's `tl_simplifier` basics): `G a ∧ G b ≡ G (a ∧ b)`,
-//!   `F a ∨ F b ≡ F (a ∨ b)`, `F G a ∧ F G b ≡ F G (a ∧ b)`, `G F a ∨ G F b ≡ G F (a ∨ b)`.
+//!   `F a ∨ F b ≡ F (a ∨ b)`, `F G a ∧ F G b ≡ F G (a ∧ b)`, `G F a ∨ G F b ≡ G F (a ∨ b)`;
+//! - `X` outermost (the same basics): `F X a ≡ X F a`, `G X a ≡ X G a`,
+//!   `X a ∘ X b ≡ X (a ∘ b)` for `∘` in `U W R M` (the arena keeps `X` inside `∧` and `∨`).
 //!
 //! Every rule has an exact-semantics test (`tests/simplify.rs`) on random lasso words.
 
@@ -168,6 +170,29 @@ impl Simplifier<'_> {
             Node::Fin(_) if self.eventual(kids[0]) => kids[0],
             // G u ≡ u
             Node::Glob(_) if self.universal(kids[0]) => kids[0],
+            // F X a ≡ X F a, G X a ≡ X G a: `X` outermost, so equal obligations share a name.
+            Node::Fin(_) | Node::Glob(_) if matches!(self.arena.node(kids[0]), Node::X(_)) => {
+                let Node::X(a) = *self.arena.node(kids[0]) else {
+                    unreachable!("matched X")
+                };
+                let inner = self.at_node(node, &[a]);
+                self.arena.next(inner)
+            }
+            // X a U X b ≡ X (a U b), and the same for W, R, M.
+            Node::U(..) | Node::W(..) | Node::R(..) | Node::M(..)
+                if matches!(
+                    (self.arena.node(kids[0]), self.arena.node(kids[1])),
+                    (Node::X(_), Node::X(_))
+                ) =>
+            {
+                let (&Node::X(a), &Node::X(b)) =
+                    (self.arena.node(kids[0]), self.arena.node(kids[1]))
+                else {
+                    unreachable!("matched X, X")
+                };
+                let inner = self.at_node(node, &[a, b]);
+                self.arena.next(inner)
+            }
             Node::Fin(_) | Node::Glob(_) => self.arena.rebuild(node, kids),
             Node::And(_) => self.junction(kids, true),
             Node::Or(_) => self.junction(kids, false),
@@ -432,6 +457,9 @@ mod tests {
             ("a | F !a", "true"),
             ("(a & b) U a", "a"),
             ("G a & a", "G a"),
+            ("F X a", "X F a"),
+            ("G X X a", "X X G a"),
+            ("X a U X b", "X (a U b)"),
         ] {
             assert_eq!(simplified(input), want, "{input}");
         }

@@ -56,12 +56,22 @@ const SHAPES: &[&str] = &[
     "({0} U {1}) & G !{1}",
     "{0} | F !{0}",
     "G {0} | F !{0}",
+    // X outermost (F X and G X are in NORMALISATIONS)
+    "X {0} U X {1}",
+    "X {0} W X {1}",
+    "X {0} R X {1}",
+    "X {0} M X {1}",
+    "X (X {0} U X X {1})",
     // F/G merging
     "G {0} & G {1}",
     "F {0} | F {1}",
     "F G {0} & F G {1}",
     "G F {0} | G F {1}",
 ];
+
+/// Rewrites to a normal form that is no smaller (`F X a ↦ X F a`): checked for their language
+/// like the shapes, but not for shrinking.
+const NORMALISATIONS: &[&str] = &["F X {0}", "G X {0}", "G X F X {0}"];
 
 fn same_language(f: &Ltl, words: &[Lasso]) -> Result<(), TestCaseError> {
     let props = common::props(3);
@@ -94,12 +104,13 @@ proptest! {
 
     #[test]
     fn each_rule_keeps_the_language_of_its_shapes(
-        shape in 0..SHAPES.len(),
+        shape in 0..SHAPES.len() + NORMALISATIONS.len(),
         a in common::formula(3, 2),
         b in common::formula(3, 2),
         words in proptest::collection::vec(common::lasso(3), 24),
     ) {
-        let text = SHAPES[shape].replace("{0}", &format!("({a})")).replace("{1}", &format!("({b})"));
+        let shape = SHAPES.get(shape).unwrap_or_else(|| &NORMALISATIONS[shape - SHAPES.len()]);
+        let text = shape.replace("{0}", &format!("({a})")).replace("{1}", &format!("({b})"));
         let f = parse_ltl(&text).map_err(|e| TestCaseError::fail(format!("{text}: {e}")))?;
         same_language(&f, &words)?;
     }
