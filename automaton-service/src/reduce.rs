@@ -106,6 +106,7 @@ pub(crate) fn reduce(tr: &mut Translator, q: &mut Quotient) {
     merge_by_redirection(tr, q, &classes);
     merge_verified(tr, q, &classes);
     prune_jumps(tr, q, &det);
+    merge_into_jump_targets(tr, q, &det);
     merge_nondeterministic(tr, q, &det, &classes);
 }
 
@@ -492,6 +493,103 @@ fn prune_jumps(tr: &mut Translator, q: &mut Quotient, det: &[bool]) {
     }
 }
 
+/// Merges a state of the initial component into one of its own ε-jump targets when the jump
+/// already accepts everything the state does (`L(t) ⊆ L(b)` holds for every jump target, so
+/// `L(b) ⊆ L(t)` makes them equal): the state becomes the target, entered by letter instead
+/// of by a guess. The target lies in the deterministic region, which never reaches `b`, so
+/// this is a redirection.
+fn merge_into_jump_targets(tr: &mut Translator, q: &mut Quotient, det: &[bool]) {
+    for b in 0..q.len() {
+        if det[b] || q.find(b) != b {
+            continue;
+        }
+        let targets: Vec<usize> = q.epsilon[b].iter().map(|&t| q.find(t)).collect();
+        for t in targets {
+            if det[t] && included_in_deterministic(tr, q, det, b, t) == Some(true) {
+                q.alias[b] = t;
+                break;
+            }
+        }
+    }
+}
+
+/// Exact `L(a) ⊆ L(b)` for any block `a` and a block `b` of the deterministic region, on the
+/// product of `a`'s runs (ε-jumps included) with `b`'s one run: inclusion fails iff a reachable
+/// cycle takes `a`'s mark and never `b`'s, or `b` falls into the sink while `a` is live.
+/// `None` past [`PAIR_LIMIT`] pairs.
+fn included_in_deterministic(
+    tr: &mut Translator,
+    q: &Quotient,
+    det: &[bool],
+    a: usize,
+    b: usize,
+) -> Option<bool> {
+    let mut index: FxHashMap<(usize, usize), usize> = FxHashMap::default();
+    let mut pairs: Vec<(usize, usize)> = vec![(a, b)];
+    index.insert((a, b), 0);
+    // (to, a's mark) along the edges that avoid b's mark: where a cycle must lie. Every edge
+    // counts for reachability, which the exploration itself covers.
+    let mut unmarked: Vec<Vec<(usize, bool)>> = vec![Vec::new()];
+    let mut i = 0;
+    while i < pairs.len() {
+        let (x, y) = pairs[i];
+        tr.bdd.meter().tick();
+        // (x', y', a's mark, b's mark)
+        let mut moves: Vec<(usize, usize, bool, bool)> = Vec::new();
+        for &t in &q.epsilon[x] {
+            moves.push((q.find(t), y, false, false));
+        }
+        for &(tx, mx, lx) in &q.edges[x] {
+            let tx = q.find(tx);
+            if tx == SINK {
+                continue;
+            }
+            for &(ty, my, ly) in &q.edges[y] {
+                if tr.bdd.and(lx, ly) == FALSE {
+                    continue;
+                }
+                let ty = q.find(ty);
+                if ty == SINK {
+                    // Every block is live: `a` accepts some word here that `b` rejects.
+                    return Some(false);
+                }
+                moves.push((tx, ty, mx, my));
+            }
+        }
+        for (tx, ty, mx, my) in moves {
+            if !det[ty] {
+                return None;
+            }
+            let j = match index.get(&(tx, ty)) {
+                Some(&j) => j,
+                None => {
+                    if pairs.len() >= PAIR_LIMIT {
+                        return None;
+                    }
+                    index.insert((tx, ty), pairs.len());
+                    pairs.push((tx, ty));
+                    unmarked.push(Vec::new());
+                    pairs.len() - 1
+                }
+            };
+            if !my {
+                unmarked[i].push((j, mx));
+            }
+        }
+        i += 1;
+    }
+    let ids: Vec<usize> = (0..pairs.len()).collect();
+    let comps = tarjan(&ids, |v| unmarked[v].iter().map(|e| e.0).collect());
+    let mut comp = vec![0; pairs.len()];
+    for (ci, c) in comps.iter().enumerate() {
+        for &v in c {
+            comp[v] = ci;
+        }
+    }
+    let bad = (0..pairs.len()).any(|v| unmarked[v].iter().any(|&(t, mx)| mx && comp[t] == comp[v]));
+    Some(!bad)
+}
+
 /// Bisimulation up to language on the blocks outside the deterministic region: targets inside
 /// it count by language class, ε-jumps as the set of their classes. Each class of the result
 /// merges into its first block.
@@ -646,6 +744,26 @@ mod tests {
         );
         reduce(&mut tr, &mut q);
         assert_eq!(q.epsilon[0], vec![2]);
+    }
+
+    /// `b –a→ b` that jumps into the `G a` check accepts `a^ω` only: exactly its target's
+    /// language, so it becomes the target. `c`, looping on every letter before the same jump
+    /// (`F G a`), accepts more and stays.
+    #[test]
+    fn a_state_equal_to_its_jump_target_becomes_it() {
+        let (mut tr, a, not_a) = one_atom();
+        let any = tr.bdd.or(a, not_a);
+        let mut q = Quotient::new(
+            vec![
+                vec![(0, false, a), (SINK, false, not_a)],
+                vec![(1, false, any)],
+                vec![(2, true, a), (SINK, false, not_a)],
+            ],
+            vec![vec![2], vec![2], Vec::new()],
+        );
+        reduce(&mut tr, &mut q);
+        assert_eq!(q.find(0), 2);
+        assert_eq!(q.find(1), 1);
     }
 
     /// Two nondeterministic states that differ only in jumping to different but equivalent
