@@ -20,6 +20,7 @@ use crate::formula::Arena;
 use crate::graph::tarjan;
 use crate::ldba::{Limits, Raw, StateKey, TranslateError, Translator};
 use crate::minimize::minimize;
+use crate::reduce::add_edge;
 
 /// Options of one translation.
 #[derive(Clone, Debug, Default)]
@@ -389,14 +390,7 @@ fn live_graph(tr: &mut Translator, raw: &Raw, live: &[bool]) -> LiveGraph {
                 continue;
             }
             covered = tr.bdd.or(covered, e.label);
-            if let Some(slot) = edges[i]
-                .iter_mut()
-                .find(|(t, a, _)| *t == e.to && *a == e.accepting)
-            {
-                slot.2 = tr.bdd.or(slot.2, e.label);
-            } else {
-                edges[i].push((e.to, e.accepting, e.label));
-            }
+            add_edge(tr, &mut edges[i], (e.to, e.accepting, e.label));
         }
         sink_label[i] = tr.bdd.diff(care, covered);
     }
@@ -448,12 +442,7 @@ fn bisimulation_blocks(tr: &mut Translator, graph: &LiveGraph) -> Blocks {
             tr.bdd.meter().tick();
             let mut sig: Vec<(usize, bool, Node)> = Vec::new();
             for &(t, a, l) in &graph.edges[i] {
-                let b = block[t];
-                if let Some(slot) = sig.iter_mut().find(|(bb, aa, _)| *bb == b && *aa == a) {
-                    slot.2 = tr.bdd.or(slot.2, l);
-                } else {
-                    sig.push((b, a, l));
-                }
+                add_edge(tr, &mut sig, (block[t], a, l));
             }
             if graph.sink_label[i] != FALSE {
                 sig.push((SINK, false, graph.sink_label[i]));
@@ -497,12 +486,7 @@ fn language_quotient(tr: &mut Translator, graph: &mut LiveGraph, blocks: &Blocks
     for &r in rep {
         let mut out: Vec<(usize, bool, Node)> = Vec::new();
         for &(t, a, l) in &graph.edges[r] {
-            let b = block[t];
-            if let Some(slot) = out.iter_mut().find(|(bb, aa, _)| *bb == b && *aa == a) {
-                slot.2 = tr.bdd.or(slot.2, l);
-            } else {
-                out.push((b, a, l));
-            }
+            add_edge(tr, &mut out, (block[t], a, l));
         }
         if graph.sink_label[r] != FALSE {
             out.push((crate::reduce::SINK, false, graph.sink_label[r]));
@@ -607,12 +591,7 @@ fn explicit_states(
         let r = numbering.rep[b];
         let mut merged: Vec<(usize, bool, Node)> = Vec::new();
         for &(t, a, l) in &graph.edges[r] {
-            let id = id_of_block[block[t]];
-            if let Some(slot) = merged.iter_mut().find(|(tt, aa, _)| *tt == id && *aa == a) {
-                slot.2 = tr.bdd.or(slot.2, l);
-            } else {
-                merged.push((id, a, l));
-            }
+            add_edge(tr, &mut merged, (id_of_block[block[t]], a, l));
         }
         if let Some(s) = sink
             && graph.sink_label[r] != FALSE

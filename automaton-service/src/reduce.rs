@@ -87,6 +87,20 @@ impl Quotient {
     }
 }
 
+/// Adds the letter edge `(target, mark, label)` to `edges`, or-ing its label into an edge with
+/// the same target and mark: the edge lists of states and signatures, kept one per pair.
+pub(crate) fn add_edge(
+    tr: &mut Translator,
+    edges: &mut Vec<(usize, bool, Node)>,
+    (target, mark, label): (usize, bool, Node),
+) {
+    if let Some(slot) = edges.iter_mut().find(|e| e.0 == target && e.1 == mark) {
+        slot.2 = tr.bdd.or(slot.2, label);
+    } else {
+        edges.push((target, mark, label));
+    }
+}
+
 /// The block standing for `b` under the merges of `alias`.
 fn find(alias: &[usize], mut b: usize) -> usize {
     if b == SINK {
@@ -620,12 +634,7 @@ fn merge_nondeterministic(tr: &mut Translator, q: &mut Quotient, det: &[bool], c
             tr.bdd.meter().tick();
             let mut sig: Vec<(usize, bool, Node)> = Vec::new();
             for &(t, m, l) in &q.edges[b] {
-                let k = key(&part, q.find(t));
-                if let Some(slot) = sig.iter_mut().find(|(kk, mm, _)| *kk == k && *mm == m) {
-                    slot.2 = tr.bdd.or(slot.2, l);
-                } else {
-                    sig.push((k, m, l));
-                }
+                add_edge(tr, &mut sig, (key(&part, q.find(t)), m, l));
             }
             sig.sort_unstable();
             let mut eps: Vec<usize> = q.epsilon[b]
