@@ -30,8 +30,8 @@ pub struct Options {
     pub limits: Limits,
     /// The time, memory and cancellation the translation runs under (default: unlimited).
     pub meter: Meter,
-    /// Translate the formula as written, without the rewrites of [`crate::simplify`] (for
-    /// comparison; the default simplifies).
+    /// Translate the formula as written, without the rewrites of [`crate::simplify`], of the
+    /// formula or of the states (for comparison; the default simplifies).
     pub unsimplified: bool,
     /// Stop at the bisimulation quotient, without the language-equivalence merges of
     /// [`crate::reduce`] (for comparison; the default reduces).
@@ -308,6 +308,7 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
             phi = crate::simplify::simplify(&mut arena, phi);
         }
         let mut tr = Translator::new(arena, options.limits);
+        tr.simplify_states = !options.unsimplified;
         tr.bdd.set_meter(options.meter.clone());
         let care = care_set(&mut tr.bdd, &tr.arena.atoms, &options.constraints)
             .map_err(Error::Constraint)?;

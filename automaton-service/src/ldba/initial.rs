@@ -52,6 +52,16 @@ impl Translator {
                 }
                 acc
             }
+            // `X h` with `h` temporal is `h` as a next-step obligation, which is what the
+            // variable of `h` already means: one variable for both keeps states canonical.
+            N::X(h)
+                if matches!(
+                    self.arena.node(h),
+                    N::Fin(_) | N::Glob(_) | N::U(..) | N::W(..) | N::R(..) | N::M(..)
+                ) =>
+            {
+                self.var(h)
+            }
             N::X(_) => self.var(f),
             N::Fin(a) => {
                 let u = self.unfold(a);
@@ -166,6 +176,7 @@ impl Translator {
         for (res, label) in self.letter_classes(state) {
             self.bdd.meter().tick();
             let s = self.af_residual(res);
+            let s = self.simplified_state(s);
             if s == FALSE {
                 continue;
             }
@@ -183,6 +194,48 @@ impl Translator {
             }
         }
         out
+    }
+
+    /// An unfolded state rewritten through its formula by [`crate::simplify`]: states whose
+    /// formulae the rewrites prove equal become one state (the same language either way).
+    pub(super) fn simplified_state(&mut self, state: Node) -> Node {
+        if state <= TRUE || !self.simplify_states {
+            return state;
+        }
+        if let Some(&s) = self.state_memo.get(&state) {
+            return s;
+        }
+        let before = self.arena.len();
+        let (cubes, _) = self.bdd.isop(state, state);
+        let mut terms = Vec::with_capacity(cubes.len());
+        for c in cubes {
+            let mut conj = Vec::with_capacity(c.len());
+            for (v, positive) in c {
+                let f = if v < self.n_atoms {
+                    self.arena.lit(v, positive)
+                } else {
+                    // A temporal variable is its formula at the next position.
+                    let Some(g) = self.next_formula(v) else {
+                        return state;
+                    };
+                    let g = if positive {
+                        g
+                    } else {
+                        crate::simplify::negation(&mut self.arena, g)
+                    };
+                    self.arena.next(g)
+                };
+                conj.push(f);
+            }
+            terms.push(self.arena.and(conj));
+        }
+        let f = self.arena.or(terms);
+        let g = crate::simplify::simplify(&mut self.arena, f);
+        let s = self.unfold(g);
+        self.charge_formulas(before);
+        self.bdd.meter().charge(MEMO_BYTES);
+        self.state_memo.insert(state, s);
+        s
     }
 
     /// The formula a residual stands for: its next-step obligations as formulae.

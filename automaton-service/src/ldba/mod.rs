@@ -5,7 +5,8 @@
 //! Shape of the result:
 //! - The **initial component** holds af-states: formulae up to propositional equivalence,
 //!   eagerly unfolded ([`Translator::unfold`]), stepped by the after-function
-//!   ([`Translator::af_successors`]). It is deterministic. Edges into syntactic safety states are
+//!   ([`Translator::af_successors`]), and each rewritten through its formula by the
+//!   simplifier ([`Translator::simplified_state`]). It is deterministic. Edges into syntactic safety states are
 //!   accepting, which is how safety and co-safety formulae are accepted without ε.
 //! - **ε-jumps** guess a set `Y` of ν-subformulae (G, W, R) that hold from now on
 //!   ([`Translator::jumps`]): EKS20 Lemma 5.3 and the asymmetric variant of its Theorem 5.5.
@@ -131,6 +132,10 @@ pub struct Translator {
     formula_var: FxHashMap<FormulaId, u32>,
     unfold_memo: FxHashMap<FormulaId, Node>,
     succ_memo: FxHashMap<Node, Node>,
+    /// [`Translator::simplified_state`]'s results.
+    state_memo: FxHashMap<Node, Node>,
+    /// Whether af-states are rewritten by [`crate::simplify`] (off for `--unsimplified`).
+    pub simplify_states: bool,
     cof_memo: FxHashMap<Node, Vec<(Node, Node)>>,
     absorbing_memo: FxHashMap<(u32, usize), bool>,
     /// Temporal subformulae that are co-safety and have only co-safety temporal ancestors:
@@ -159,6 +164,8 @@ impl Translator {
             formula_var: FxHashMap::default(),
             unfold_memo: FxHashMap::default(),
             succ_memo: FxHashMap::default(),
+            state_memo: FxHashMap::default(),
+            simplify_states: true,
             cof_memo: FxHashMap::default(),
             absorbing_memo: FxHashMap::default(),
             one_shot: FxHashSet::default(),
@@ -262,6 +269,7 @@ impl Translator {
             )?;
         } else {
             let q0 = self.unfold(phi);
+            let q0 = self.simplified_state(q0);
             raw.deterministic_by_construction = info.safety || info.cosafety;
             raw.initial = add(
                 self.bdd.meter(),
