@@ -1,7 +1,7 @@
 //! `automaton-service`: LTL → LDBA → reach-avoid sequences, on the command line.
 //!
 //! ```text
-//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] 'FORMULA'
+//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] [--unreduced] 'FORMULA'
 //! automaton-service sequences 'FORMULA' [--state N] [--exclusive]
 //! automaton-service serve [--connect E] [--listen E] [--config F] [--prefix P] [--workers N]
 //!     [--max-memory 1GB] [--request-time 2s] [--request-memory M] [--cache N] [--cache-memory M]
@@ -146,10 +146,14 @@ struct Common {
     /// May be repeated.
     #[arg(long = "constraint", value_name = "FORMULA")]
     constraints: Vec<String>,
-    /// Translate the formula as written, without the language-preserving rewrites applied
-    /// before translation (to compare sizes).
+    /// Translate the formula as written, without the language-preserving rewrites of the
+    /// formula and of the states (to compare sizes).
     #[arg(long)]
     unsimplified: bool,
+    /// Stop at the bisimulation quotient, without the language-equivalence merges and jump
+    /// pruning after it (to compare sizes).
+    #[arg(long)]
+    unreduced: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -163,6 +167,7 @@ impl Common {
     fn translate(&self) -> Result<Ldba, String> {
         let mut options = Options {
             unsimplified: self.unsimplified,
+            unreduced: self.unreduced,
             ..Options::default()
         };
         if self.exclusive {

@@ -58,3 +58,20 @@ fn reduced_automata_of_random_formulae_are_exact_and_smaller() {
         "{smaller} of {FORMULAS} smaller, {reduced_total} states against {plain_total}"
     );
 }
+
+/// The CLI's `--unreduced` stops at the bisimulation quotient: the largest case of the
+/// benchmark's set has fewer states without it.
+#[test]
+fn the_cli_reduces_unless_asked_not_to() {
+    let states = |extra: &[&str]| {
+        common::cli_states(
+            "X (X X c <-> b) M (d R X a <-> G (b -> (d W true) M (b W G G b <-> d)) M !c)",
+            extra,
+        )
+    };
+    let (reduced, unreduced) = (states(&[]), states(&["--unreduced"]));
+    assert!(
+        reduced < unreduced,
+        "{reduced} states reduced, {unreduced} unreduced"
+    );
+}

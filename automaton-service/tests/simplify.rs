@@ -167,18 +167,7 @@ proptest! {
 /// rewrites give 14 (a formula of the random-formula bench).
 #[test]
 fn the_cli_translates_unsimplified_on_request() {
-    let states = |extra: &[&str]| {
-        let formula = "G (b | a) W X c M d xor !F a & G b";
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_automaton-service"))
-            .args(["ldba", "--format", "json"])
-            .args(extra)
-            .arg(formula)
-            .output()
-            .expect("the CLI runs");
-        assert!(out.status.success(), "{out:?}");
-        let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
-        json["states"].as_array().expect("states").len()
-    };
+    let states = |extra: &[&str]| common::cli_states("G (b | a) W X c M d xor !F a & G b", extra);
     let (simplified, unsimplified) = (states(&[]), states(&["--unsimplified"]));
     assert!(
         simplified < unsimplified,

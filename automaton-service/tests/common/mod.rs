@@ -57,3 +57,16 @@ pub fn lasso(atoms: usize) -> impl Strategy<Value = Lasso> {
             }
         })
 }
+
+/// The number of states the CLI's `ldba --format json` prints for `formula`, with `extra` flags.
+pub fn cli_states(formula: &str, extra: &[&str]) -> usize {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_automaton-service"))
+        .args(["ldba", "--format", "json"])
+        .args(extra)
+        .arg(formula)
+        .output()
+        .expect("the CLI runs");
+    assert!(out.status.success(), "{out:?}");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    json["states"].as_array().expect("states").len()
+}
