@@ -380,7 +380,12 @@ mod tests {
             (coords.ppo.ent_coef, coords.ppo.total_steps),
             (0.01, 8_000_000)
         );
+        let mut wide = read("fallout-cpu-local-wide.toml");
         let mut local = read("fallout-cpu-local.toml");
+        let sizes = wide.sizes(EnvKind::Fallout).unwrap();
+        assert_eq!((sizes.actor_critic, sizes.gru), (vec![256, 256], 64));
+        wide.sizes = local.sizes.clone();
+        assert_eq!(wide, local, "fallout-cpu-local-wide.toml");
         assert_eq!(local.grid_window, 3);
         local.grid_window = 0;
         assert_eq!(local, coords, "fallout-cpu-local.toml");
