@@ -7,7 +7,9 @@
 //! `ltl2tgba` is on `PATH` (or named by `SPOT_LTL2TGBA`) it also runs `ltl2tgba -D -B` on the
 //! same formulae and prints the ratios; Spot is never needed to build or test.
 //! `RANDOM_SEED` picks another set; `RANDOM_CSV=FILE` writes one row per formula;
-//! `RANDOM_UNSIMPLIFIED=1` translates without the formula rewrites, for comparison.
+//! `RANDOM_UNSIMPLIFIED=1` translates without the formula and state rewrites and
+//! `RANDOM_UNREDUCED=1` without the language-equivalence merges after the bisimulation, for
+//! comparison.
 
 use std::io::Write;
 use std::process::{Command, Stdio};
