@@ -6,7 +6,11 @@
 //!   `G u ≡ u`, `φ U e ≡ e`, `φ R u ≡ u`, and `X f ≡ f` for `f` both;
 //! - syntactic implication (Somenzi & Bloem 2000, §4.1, Table 1): a conjunct implied by another
 //!   goes, a disjunct implying another goes, contradictory conjuncts give `ff`, and the
-//!   binary temporal operators collapse when one side implies the other;
+//!   binary temporal operators collapse when one side implies the other, or when their sides
+//!   cover every letter or never meet (`a U b ≡ F b` for `a ∨ b` valid, `a R b ≡ G b` for
+//!   `a ∧ b` unsatisfiable, `a W b ≡ tt`, `a M b ≡ ff`), and an operand of the same kind
+//!   absorbs the outer operator (`a U G c ≡ G c`, `a U (c U d) ≡ c U d` for `a ⇒ c`, and the
+//!   like for `W`, `R`, `M`);
 //! - `F`/`G` merging (Spot's `tl_simplifier` basics): `G a ∧ G b ≡ G (a ∧ b)`,
 //!   `F a ∨ F b ≡ F (a ∨ b)`, `F G a ∧ F G b ≡ F G (a ∧ b)`, `G F a ∨ G F b ≡ G F (a ∨ b)`;
 //! - `X` outermost (the same basics): `F X a ≡ X F a`, `G X a ≡ X G a`,
@@ -198,17 +202,25 @@ impl Simplifier<'_> {
             Node::Or(_) => self.junction(kids, false),
             Node::U(..) => {
                 let (a, b) = (kids[0], kids[1]);
-                // φ U e ≡ e; a ⇒ b gives a U b ≡ b
-                if self.eventual(b) || self.implies(a, b) {
+                // φ U e ≡ e; a ⇒ b gives a U b ≡ b; a ⇒ c gives a U G c ≡ G c,
+                // a U (c U d) ≡ c U d and a U (c W d) ≡ c W d.
+                if self.eventual(b) || self.implies(a, b) || self.absorbs(a, b, &Node::U(a, b)) {
                     b
+                } else if self.valid_or(b, a) {
+                    // a ∨ b valid: a U b ≡ F b
+                    self.at_node(&Node::Fin(b), &[b])
                 } else {
                     self.arena.until(a, b)
                 }
             }
             Node::W(..) => {
                 let (a, b) = (kids[0], kids[1]);
-                if self.implies(a, b) {
+                // a ⇒ c gives a W G c ≡ G c and a W (c W d) ≡ c W d.
+                if self.implies(a, b) || self.absorbs(a, b, &Node::W(a, b)) {
                     b
+                } else if self.valid_or(b, a) {
+                    // a ∨ b valid: a W b ≡ tt
+                    TT
                 } else if self.universal(a) && self.universal(b) {
                     self.arena.or([a, b])
                 } else {
@@ -217,17 +229,25 @@ impl Simplifier<'_> {
             }
             Node::R(..) => {
                 let (a, b) = (kids[0], kids[1]);
-                // φ R u ≡ u; b ⇒ a gives a R b ≡ b
-                if self.universal(b) || self.implies(b, a) {
+                // φ R u ≡ u; b ⇒ a gives a R b ≡ b; c ⇒ a gives a R F c ≡ F c,
+                // a R (c R d) ≡ c R d and a R (c M d) ≡ c M d.
+                if self.universal(b) || self.implies(b, a) || self.absorbs(a, b, &Node::R(a, b)) {
                     b
+                } else if self.disjoint(a, b) {
+                    // a ∧ b unsatisfiable: nothing releases b, a R b ≡ G b
+                    self.at_node(&Node::Glob(b), &[b])
                 } else {
                     self.arena.release(a, b)
                 }
             }
             Node::M(..) => {
                 let (a, b) = (kids[0], kids[1]);
-                if self.implies(b, a) {
+                // c ⇒ a gives a M F c ≡ F c and a M (c M d) ≡ c M d.
+                if self.implies(b, a) || self.absorbs(a, b, &Node::M(a, b)) {
                     b
+                } else if self.disjoint(a, b) {
+                    // a ∧ b unsatisfiable: a M b ≡ ff
+                    FF
                 } else if self.eventual(a) && self.eventual(b) {
                     self.arena.and([a, b])
                 } else {
@@ -235,6 +255,36 @@ impl Simplifier<'_> {
                 }
             }
         }
+    }
+
+    /// Whether `op` (`a U b`, `a W b`, `a R b` or `a M b`) is `b` because `b` absorbs it:
+    /// `b = G c`, `c U d` or `c W d` under `U`, `G c` or `c W d` under `W`, with `a ⇒ c`
+    /// (`a` holds only where `c` does, so waiting for `b` under `a` is waiting under `c`); the
+    /// duals `F c`, `c R d`, `c M d` under `R` and `F c`, `c M d` under `M`, with `c ⇒ a`.
+    fn absorbs(&mut self, a: FormulaId, b: FormulaId, op: &Node) -> bool {
+        let c = match (op, self.arena.node(b)) {
+            (Node::U(..), &(Node::Glob(c) | Node::U(c, _) | Node::W(c, _)))
+            | (Node::W(..), &(Node::Glob(c) | Node::W(c, _)))
+            | (Node::R(..), &(Node::Fin(c) | Node::R(c, _) | Node::M(c, _)))
+            | (Node::M(..), &(Node::Fin(c) | Node::M(c, _))) => c,
+            _ => return false,
+        };
+        match op {
+            Node::U(..) | Node::W(..) => self.implies(a, c),
+            _ => self.implies(c, a),
+        }
+    }
+
+    /// Whether `x ∨ y` is valid, shown as `¬x ⇒ y`.
+    fn valid_or(&mut self, x: FormulaId, y: FormulaId) -> bool {
+        let not_x = negation(self.arena, x);
+        self.implies(not_x, y)
+    }
+
+    /// Whether `x ∧ y` is unsatisfiable, shown as `y ⇒ ¬x`.
+    fn disjoint(&mut self, x: FormulaId, y: FormulaId) -> bool {
+        let not_x = negation(self.arena, x);
+        self.implies(y, not_x)
     }
 
     /// `∧` (`conjunction`) or `∨` of `xs`: for `∧`, `G`s and `F G`s merged, implied conjuncts
