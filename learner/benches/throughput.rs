@@ -1,13 +1,14 @@
 //! Network throughput next to the machine's FLOP bound.
 //!
 //! `cargo bench -p learner --bench throughput` prints:
-//! - sgemm GFLOP/s (matrixmultiply, 4096×512×512, all cores) and burn-flex's matmul on the
+//! - sgemm GFLOP/s (matrixmultiply, 4096×512×512, a block of rows per core) and burn-flex's matmul on the
 //!   same shape;
 //! - learner samples/s: one PPO minibatch step (forward, backward, global clip, Adam) on
 //!   32,768 XYZEnv samples with paper-size PlatoLTL networks, and the ratio of its dense FLOP
 //!   rate to sgemm's;
 //! - actor inference samples/s: the forward pass for a batch of environments, with the
-//!   sequence embeddings cached as actors do.
+//!   sequence embeddings cached as actors do: burn's forward, and the fused one actors run
+//!   (`policy::dense`), which the PyTorch ratios use.
 //!
 //! With `PLATO_TORCH_PYTHON=/path/to/python` (an environment with `bench/requirements.txt`),
 //! it then runs `bench/torch_reference.py`, the same networks and step in PyTorch, on as many
@@ -18,6 +19,7 @@ use std::time::Instant;
 
 use learner::{Ppo, PpoConfig};
 use policy::burn::prelude::*;
+use policy::dense::DensePolicy;
 use policy::layers::{floats, ints, to_vec};
 use policy::{ActorCritic, EncodedTensors, Method, NetConfig, TaskContext, encode, weights};
 use proto::{BoolFormula, Context, Proposition, ReachAvoid, Sequence, TrajectoryBatch};
@@ -27,34 +29,44 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// sgemm on every core (matrixmultiply's threading; `MATMUL_NUM_THREADS` caps it).
+/// sgemm on every core: matrixmultiply's single-threaded kernel on one block of rows per rayon
+/// thread, the way `policy::dense` runs it (matrixmultiply's own threading stays off, as in the
+/// product, so the fused forward is measured as actors run it).
 fn sgemm_gflops() -> f64 {
+    use rayon::prelude::*;
     let (m, k, n) = (4096usize, 512usize, 512usize);
     let a = vec![0.5f32; m * k];
     let b = vec![0.25f32; k * n];
     let mut c = vec![0f32; m * n];
+    let rows = m.div_ceil(rayon::current_num_threads());
     let mut times = Vec::new();
     for _ in 0..7 {
         let t = Instant::now();
-        // SAFETY: the pointers and strides describe the three live, correctly sized buffers.
-        unsafe {
-            matrixmultiply::sgemm(
-                m,
-                k,
-                n,
-                1.0,
-                a.as_ptr(),
-                k as isize,
-                1,
-                b.as_ptr(),
-                n as isize,
-                1,
-                0.0,
-                c.as_mut_ptr(),
-                n as isize,
-                1,
-            );
-        }
+        c.par_chunks_mut(rows * n)
+            .zip(a.par_chunks(rows * k))
+            .for_each(|(c, a)| {
+                let r = a.len() / k;
+                // SAFETY: the pointers and strides describe live buffers of `r × k`, `k × n`
+                // and `r × n` values.
+                unsafe {
+                    matrixmultiply::sgemm(
+                        r,
+                        k,
+                        n,
+                        1.0,
+                        a.as_ptr(),
+                        k as isize,
+                        1,
+                        b.as_ptr(),
+                        n as isize,
+                        1,
+                        0.0,
+                        c.as_mut_ptr(),
+                        n as isize,
+                        1,
+                    );
+                }
+            });
         times.push(t.elapsed().as_secs_f64());
     }
     std::hint::black_box(&c);
@@ -235,12 +247,34 @@ fn main() {
             std::hint::black_box(to_vec(out.head));
             times.push(t.elapsed().as_secs_f64());
         }
+        let burn_sps = b as f64 / median(times);
+        println!(
+            "actor inference, burn's forward (batch {b}): {burn_sps:.0} samples/s = {:.1} GFLOP/s = {:.0}% of sgemm",
+            burn_sps * macs * 2.0 / 1e9,
+            100.0 * burn_sps * macs * 2.0 / 1e9 / one
+        );
+        // What actors run (`policy::dense`): the same weights fused, the cached embeddings
+        // gathered per sample inside the timing.
+        let dense = DensePolicy::from_model(&model).expect("XYZEnv's MLP observation embedding");
+        let table = to_vec(emb.clone());
+        let gru = net.sizes.gru;
+        let obs = vec![0.1f32; b * 3];
+        let mut times = Vec::new();
+        for _ in 0..20 {
+            let t = Instant::now();
+            let seq: Vec<f32> = (0..b)
+                .flat_map(|i| table[(i % 16) * gru..(i % 16 + 1) * gru].iter().copied())
+                .collect();
+            std::hint::black_box(dense.forward(&obs, &seq, &[], b));
+            times.push(t.elapsed().as_secs_f64());
+        }
         let isps = b as f64 / median(times);
         inference_sps.push((b, isps));
         println!(
-            "actor inference (batch {b}): {isps:.0} samples/s = {:.1} GFLOP/s = {:.0}% of sgemm",
+            "actor inference, fused as actors run it (batch {b}): {isps:.0} samples/s = {:.1} GFLOP/s = {:.0}% of sgemm; {:.2}x burn's",
             isps * macs * 2.0 / 1e9,
-            100.0 * isps * macs * 2.0 / 1e9 / one
+            100.0 * isps * macs * 2.0 / 1e9 / one,
+            isps / burn_sps
         );
     }
     println!(

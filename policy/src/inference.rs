@@ -7,6 +7,7 @@ use rand::Rng;
 use rustc_hash::FxHashMap;
 
 use crate::config::NetConfig;
+use crate::dense::{DenseOutput, DensePolicy};
 use crate::distribution::{Taken, sample_continuous, sample_discrete};
 use crate::encode::{TaskContext, encode};
 use crate::layers::{floats, to_vec};
@@ -26,6 +27,9 @@ pub struct Choice {
 pub struct InferencePolicy {
     pub net: NetConfig,
     model: ActorCritic,
+    /// The model's fused copy for MLP observation embeddings (see [`crate::dense`]), rebuilt at
+    /// every load; `None` runs burn's forward.
+    dense: Option<DensePolicy>,
     device: Device,
     version: u64,
     /// Per context: the sequence embedding and the appended task parameters.
@@ -40,14 +44,22 @@ impl InferencePolicy {
         let device = crate::cpu_device();
         device.seed(seed);
         let model = weights::build(&net, &device);
+        let dense = DensePolicy::from_model(&model);
         InferencePolicy {
             net,
             model,
+            dense,
             device,
             version: 0,
             cache: FxHashMap::default(),
             cache_limit: 100_000,
         }
+    }
+
+    /// Whether the batch runs through the fused forward of [`crate::dense`] (MLP observation
+    /// embeddings) rather than burn's.
+    pub fn fused(&self) -> bool {
+        self.dense.is_some()
     }
 
     pub fn version(&self) -> u64 {
@@ -57,6 +69,7 @@ impl InferencePolicy {
     /// Loads versioned weights; clears the embedding cache.
     pub fn load(&mut self, bytes: &[u8]) -> Result<u64, weights::WeightsError> {
         self.version = weights::load(&mut self.model, bytes)?;
+        self.dense = DensePolicy::from_model(&self.model);
         self.cache.clear();
         Ok(self.version)
     }
@@ -114,7 +127,7 @@ impl InferencePolicy {
         }
     }
 
-    fn forward(&mut self, obs: &[f32], contexts: &[&Context]) -> crate::model::PolicyOutput {
+    fn forward(&mut self, obs: &[f32], contexts: &[&Context]) -> DenseOutput {
         self.ensure(contexts);
         let _time = proto::profile::span(proto::profile::Phase::Inference);
         let b = contexts.len();
@@ -128,16 +141,56 @@ impl InferencePolicy {
             params.extend_from_slice(p);
         }
         let obs_len = self.net.obs.len();
+        let with_params = self.net.method.uses_position_tokens() && w > 0;
+        if let Some(dense) = &self.dense {
+            // The observation MLP reads the task parameters appended, FiLM reads them apart.
+            let appended = with_params && dense.input_len() == obs_len + w;
+            let input = if appended {
+                let mut input = Vec::with_capacity(b * (obs_len + w));
+                for i in 0..b {
+                    input.extend_from_slice(&obs[i * obs_len..(i + 1) * obs_len]);
+                    input.extend_from_slice(&params[i * w..(i + 1) * w]);
+                }
+                input
+            } else {
+                obs.to_vec()
+            };
+            let film_params = if with_params && !appended {
+                params
+            } else {
+                Vec::new()
+            };
+            return dense.forward(&input, &seq, &film_params, b);
+        }
         let obs = floats(obs.to_vec(), [b, obs_len], &self.device);
         let seq = floats(seq, [b, d], &self.device);
-        let params = (self.net.method.uses_position_tokens() && w > 0)
-            .then(|| floats(params, [b, w], &self.device));
-        self.model.forward_embedded(obs, seq, params)
+        let params = with_params.then(|| floats(params, [b, w], &self.device));
+        let out = self.model.forward_embedded(obs, seq, params);
+        DenseOutput {
+            head: to_vec(out.head),
+            std: out.std.map(to_vec),
+            eps_logit: out.eps_logit.map(to_vec),
+            value: to_vec(out.value),
+        }
+    }
+
+    /// The same batch through burn's forward, for comparisons with the fused one.
+    #[doc(hidden)]
+    pub fn forward_with_burn(&mut self, obs: &[f32], contexts: &[&Context]) -> DenseOutput {
+        let dense = self.dense.take();
+        let out = self.forward(obs, contexts);
+        self.dense = dense;
+        out
+    }
+
+    /// The batch's network outputs: distribution parameters and values.
+    pub fn outputs(&mut self, obs: &[f32], contexts: &[&Context]) -> DenseOutput {
+        self.forward(obs, contexts)
     }
 
     /// Critic values of `obs` (`B × obs_len`) under `contexts`.
     pub fn values(&mut self, obs: &[f32], contexts: &[&Context]) -> Vec<f32> {
-        to_vec(self.forward(obs, contexts).value)
+        self.forward(obs, contexts).value
     }
 
     /// Samples one action per environment into `actions` (`B × action width`; a discrete
@@ -153,14 +206,14 @@ impl InferencePolicy {
     ) -> Vec<Choice> {
         let out = self.forward(obs, contexts);
         let _time = proto::profile::span(proto::profile::Phase::Sampling);
-        let values = to_vec(out.value);
-        let head = to_vec(out.head);
+        let values = out.value;
+        let head = out.head;
         let b = contexts.len();
         let mut choices = Vec::with_capacity(b);
         match self.net.action {
             ActionSpace::Continuous { dim } => {
-                let std = out.std.map(to_vec).unwrap_or_default();
-                let eps = out.eps_logit.map(to_vec).unwrap_or_default();
+                let std = out.std.unwrap_or_default();
+                let eps = out.eps_logit.unwrap_or_default();
                 for i in 0..b {
                     let (taken, lp) = sample_continuous(
                         &head[i * dim..(i + 1) * dim],

@@ -9,6 +9,7 @@
 //! - [`distribution`]: the mixed continuous/ε and categorical/ε distributions;
 //! - [`layers`]: orthogonally initialised linear layers, ReLU MLPs, tensor helpers;
 //! - [`inference`]: the policy as actors run it (no gradients, cached sequence embeddings);
+//! - [`dense`]: the fused f32 forward pass actors use for MLP observation embeddings;
 //! - [`weights`]: versioned safetensors weights, atomic and finite-checked loading;
 //! - [`heap`]: allocator settings for processes that run the networks.
 //!
@@ -17,6 +18,7 @@
 //! path in the `learner` crate's documentation), and [`weights`] carries the result back.
 
 pub mod config;
+pub mod dense;
 pub mod distribution;
 pub mod encode;
 pub mod heap;
