@@ -127,7 +127,8 @@ impl InferencePolicy {
         }
     }
 
-    fn forward(&mut self, obs: &[f32], contexts: &[&Context]) -> DenseOutput {
+    /// The batch's network outputs: distribution parameters and values.
+    pub fn outputs(&mut self, obs: &[f32], contexts: &[&Context]) -> DenseOutput {
         self.ensure(contexts);
         let _time = proto::profile::span(proto::profile::Phase::Inference);
         let b = contexts.len();
@@ -178,19 +179,14 @@ impl InferencePolicy {
     #[doc(hidden)]
     pub fn forward_with_burn(&mut self, obs: &[f32], contexts: &[&Context]) -> DenseOutput {
         let dense = self.dense.take();
-        let out = self.forward(obs, contexts);
+        let out = self.outputs(obs, contexts);
         self.dense = dense;
         out
     }
 
-    /// The batch's network outputs: distribution parameters and values.
-    pub fn outputs(&mut self, obs: &[f32], contexts: &[&Context]) -> DenseOutput {
-        self.forward(obs, contexts)
-    }
-
     /// Critic values of `obs` (`B × obs_len`) under `contexts`.
     pub fn values(&mut self, obs: &[f32], contexts: &[&Context]) -> Vec<f32> {
-        self.forward(obs, contexts).value
+        self.outputs(obs, contexts).value
     }
 
     /// Samples one action per environment into `actions` (`B × action width`; a discrete
@@ -204,7 +200,7 @@ impl InferencePolicy {
         rng: &mut impl Rng,
         actions: &mut [f32],
     ) -> Vec<Choice> {
-        let out = self.forward(obs, contexts);
+        let out = self.outputs(obs, contexts);
         let _time = proto::profile::span(proto::profile::Phase::Sampling);
         let values = out.value;
         let head = out.head;
