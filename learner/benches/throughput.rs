@@ -223,7 +223,7 @@ fn main() {
 
     // Actor inference with cached sequence embeddings.
     let device = policy::cpu_device();
-    let model: ActorCritic = weights::build(&net, &device);
+    let model: ActorCritic = weights::build(&net, &device, 0);
     for b in [128usize, 1024] {
         let seqs: Vec<Sequence> = (0..16).map(random_sequence).collect();
         let props: Vec<Vec<Proposition>> = seqs.iter().map(|s| s.propositions()).collect();

@@ -146,7 +146,7 @@ fn trajectories(keys: &Keys) {
 fn weights_broadcast(keys: &Keys) {
     let config = xyz_config();
     let device = policy::cpu_device();
-    let model = weights::build(&config, &device);
+    let model = weights::build(&config, &device, 0);
     let listen = free_endpoint();
     let learner = session(&[], std::slice::from_ref(&listen));
     let (tx, rx) = mpsc::channel::<(usize, bool, Instant)>();
@@ -163,7 +163,7 @@ fn weights_broadcast(keys: &Keys) {
         // Actors receive on their own thread, as `actor::service` does.
         let handler = sub.handler().clone();
         std::thread::spawn(move || {
-            let mut net = weights::build(&config, &policy::cpu_device());
+            let mut net = weights::build(&config, &policy::cpu_device(), 0);
             while let Ok(sample) = handler.recv() {
                 let _ = tx.send((id, false, Instant::now()));
                 if let Ok(Message::Weights(w)) = wire::decode(&sample.payload().to_bytes()) {

@@ -23,7 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
     let (_, net) = weights::read_header(&bytes)?;
     let dev = policy::cpu_device();
-    let mut model = weights::build(&net, &dev);
+    let mut model = weights::build(&net, &dev, 0);
     weights::load(&mut model, &bytes)?;
 
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);

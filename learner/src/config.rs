@@ -421,7 +421,7 @@ mod tests {
         let mut net = crate::setup::net_config(EnvKind::Xyz, policy::Method::Plato, false);
         net.std_head = StdHead::LogStd;
         net.initial_std = c.initial_std;
-        let model = policy::weights::build(&net, &policy::cpu_device());
+        let model = policy::weights::build(&net, &policy::cpu_device(), 0);
         let log_std = model.log_std.expect("a log std").val().into_data();
         let v: Vec<f32> = log_std.try_to_vec::<f32>().unwrap();
         assert!(v.iter().all(|x| (x - 0.3f32.ln()).abs() < 1e-6), "{v:?}");

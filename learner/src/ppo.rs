@@ -145,10 +145,8 @@ impl Ppo {
     /// A new learner with freshly initialised weights (version 0). `seed` fixes the
     /// initialisation and the minibatch order.
     pub fn new(config: PpoConfig, net: NetConfig, seed: u64) -> Self {
-        let base = policy::cpu_device();
-        base.seed(seed);
-        let device = base.autodiff();
-        let model = weights::build(&net, &device);
+        let device = policy::cpu_device().autodiff();
+        let model = weights::build(&net, &device, seed);
         let optimizer = AdamConfig::new().with_epsilon(config.adam_eps).init();
         Ppo {
             config,

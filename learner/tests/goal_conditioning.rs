@@ -26,11 +26,9 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// accuracy on training and on unseen cells.
 fn fit(method: Method, steps: usize) -> (f64, f64) {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let base = policy::cpu_device();
-    base.seed(5);
-    let dev = base.autodiff();
+    let dev = policy::cpu_device().autodiff();
     let net = learner::setup::net_config(EnvKind::Fallout, method, false);
-    let mut model = weights::build(&net, &dev);
+    let mut model = weights::build(&net, &dev, 5);
     let mut optimizer = AdamConfig::new().init();
     let (train, unseen) = (checkerboard(0), checkerboard(1));
     let mut rng = ChaCha8Rng::seed_from_u64(17);

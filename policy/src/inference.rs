@@ -42,8 +42,7 @@ impl InferencePolicy {
     /// Freshly initialised weights (version 0); `seed` fixes them.
     pub fn new(net: NetConfig, seed: u64) -> Self {
         let device = crate::cpu_device();
-        device.seed(seed);
-        let model = weights::build(&net, &device);
+        let model = weights::build(&net, &device, seed);
         let dense = DensePolicy::from_model(&model);
         InferencePolicy {
             net,

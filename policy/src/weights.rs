@@ -54,9 +54,28 @@ pub fn with_stable_ids<M: Module>(module: M) -> M {
     module.map(&mut StableIds { path: Vec::new() })
 }
 
-/// A freshly initialised network with stable ids.
-pub fn build(config: &NetConfig, device: &Device) -> ActorCritic {
-    with_stable_ids(ActorCritic::new(config, device))
+/// Held from seeding burn's random source to the last initial draw. The source is one per
+/// process, so without it a network built in one thread takes draws meant for another's (the
+/// embedded deployment builds the learner's and every actor's at once) and a seed no longer
+/// fixes the weights.
+static SEEDED_BUILD: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// A freshly initialised network with stable ids; `seed` fixes its weights, whatever other
+/// threads build meanwhile.
+pub fn build(config: &NetConfig, device: &Device, seed: u64) -> ActorCritic {
+    build_seeded(device, seed, || ActorCritic::new(config, device))
+}
+
+/// Any module `new` makes, with stable ids and its initial values drawn from `seed` alone.
+pub fn build_seeded<M: Module>(device: &Device, seed: u64, new: impl FnOnce() -> M) -> M {
+    // A panic elsewhere while the lock was held leaves nothing half-done that matters here.
+    let _guard = SEEDED_BUILD
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    device.seed(seed);
+    // Mapping to stable ids takes every parameter's value, so the lazy initialisation runs
+    // here, under the lock, and not at some later first use.
+    with_stable_ids(new())
 }
 
 /// Why weights could not be read.
@@ -191,11 +210,11 @@ pub(crate) mod tests {
     fn round_trip_keeps_values_ids_and_version() {
         let device = crate::cpu_device();
         let config = tiny(vec![PredicateSpec::new("pos", 3)]);
-        let a = build(&config, &device);
+        let a = build(&config, &device, 1);
         let bytes = to_bytes(&a, &config, 42).unwrap();
         let (v, c) = read_header(&bytes).unwrap();
         assert_eq!((v, &c), (42, &config));
-        let mut b = build(&config, &device);
+        let mut b = build(&config, &device, 2);
         assert_eq!(a.head.weight.id, b.head.weight.id);
         assert_ne!(to_vec(a.head.weight.val()), to_vec(b.head.weight.val()));
         assert_eq!(load(&mut b, &bytes).unwrap(), 42);
@@ -209,7 +228,7 @@ pub(crate) mod tests {
             sizes: Sizes::default(),
             ..config
         };
-        let mut c = build(&other, &device);
+        let mut c = build(&other, &device, 3);
         assert!(load(&mut c, &bytes).is_err());
     }
 
@@ -217,13 +236,13 @@ pub(crate) mod tests {
     fn non_finite_or_misfit_weights_leave_the_network_as_it_was() {
         let device = crate::cpu_device();
         let config = tiny(vec![PredicateSpec::on("pos", 3, -1.0, 1.0)]);
-        let a = build(&config, &device);
+        let a = build(&config, &device, 1);
         let mut nan = to_bytes(&a, &config, 5).unwrap();
         assert!(check_finite(&nan).is_ok());
         // The data region ends the file; every parameter is f32.
         let end = nan.len();
         nan[end - 4..].copy_from_slice(&f32::NAN.to_le_bytes());
-        let mut b = build(&config, &device);
+        let mut b = build(&config, &device, 2);
         let before = to_vec(b.head.weight.val());
         assert!(matches!(
             load(&mut b, &nan),

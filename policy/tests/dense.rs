@@ -77,8 +77,8 @@ fn contexts(n: usize) -> Vec<Context> {
 
 fn policy_with_random_weights(net: &NetConfig, seed: u64) -> InferencePolicy {
     let device = policy::cpu_device();
-    device.seed(seed);
-    let model = weights::build(net, &device).map(&mut Jitter(ChaCha8Rng::seed_from_u64(seed)));
+    let model =
+        weights::build(net, &device, seed).map(&mut Jitter(ChaCha8Rng::seed_from_u64(seed)));
     let bytes = weights::to_bytes(&model, net, 3).expect("weights");
     let mut p = InferencePolicy::new(net.clone(), seed);
     p.load(&bytes).expect("load");

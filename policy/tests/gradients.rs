@@ -5,14 +5,19 @@
 //!
 //! Each check compares the directional derivative `⟨∇L, v⟩` from autodiff with the central
 //! difference `(L(θ + hv) − L(θ − hv)) / 2h` for random directions `v` restricted to one
-//! module's parameters.
+//! module's parameters. The loss is piecewise smooth (ReLU), and a unit that switches inside
+//! `[θ − hv, θ + hv]` bends the difference; at the sizes here one does for a few percent of
+//! seeds. So the step shrinks tenfold until two successive differences agree, which a segment
+//! with a switch in it does not do, and autodiff is held to the smaller one. The weights are
+//! jittered first: a layer whose units are all off for some input feeds the next one its
+//! zero-initialised bias, a pre-activation of exactly 0, where the loss has no derivative.
 
 use std::collections::HashMap;
 use std::sync::Once;
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
 use burn::prelude::*;
-use burn::tensor::{Distribution, FloatDType, Int, TensorData};
+use burn::tensor::{FloatDType, Int, TensorData};
 use policy::config::{Method, NetConfig, Sizes};
 use policy::distribution::{
     continuous_entropy, continuous_log_prob, discrete_entropy, discrete_log_prob, mask_logits,
@@ -29,9 +34,35 @@ fn device() -> Device {
         d.configure(FloatDType::F64)
             .expect("f64 on the flex device");
     });
-    let d = policy::cpu_device();
-    d.seed(11);
-    d.autodiff()
+    policy::cpu_device().autodiff()
+}
+
+/// Seeds each check runs at.
+const SEEDS: [u64; 3] = [11, 12, 13];
+
+/// Uniform draws in [-1, 1) from a xorshift, so inputs do not share burn's process-wide
+/// random source with the checks on other test threads.
+struct Xorshift(u64);
+
+impl Xorshift {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+
+    fn tensor(&mut self, dims: [usize; 2], dev: &Device) -> Tensor<2> {
+        self.uniform(dims, -1.0, 1.0, dev)
+    }
+
+    fn uniform(&mut self, dims: [usize; 2], low: f64, high: f64, dev: &Device) -> Tensor<2> {
+        let n = dims[0] * dims[1];
+        let values: Vec<f64> = (0..n)
+            .map(|_| low + (high - low) * (self.next() + 1.0) / 2.0)
+            .collect();
+        Tensor::<2>::from_data(TensorData::new(values, dims), dev)
+    }
 }
 
 fn seq(steps: &[(&str, &str)]) -> Sequence {
@@ -109,6 +140,26 @@ impl ModuleMapper for Shift<'_> {
     }
 }
 
+/// Moves every parameter by a uniform draw in `[-scale, scale)`, tracked for gradients.
+struct Jitter {
+    rng: Xorshift,
+    scale: f64,
+}
+
+impl ModuleMapper for Jitter {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        param.map(|t| {
+            let dims: [usize; D] = t.dims();
+            let n: usize = dims.iter().product();
+            let shift: Vec<f64> = (0..n).map(|_| self.scale * self.rng.next()).collect();
+            let device = t.device();
+            (t.detach() + Tensor::<D>::from_data(TensorData::new(shift, dims), &device))
+                .detach()
+                .require_grad()
+        })
+    }
+}
+
 fn scalar(t: Tensor<1>) -> f64 {
     t.into_data().convert::<f64>().try_to_vec::<f64>().unwrap()[0]
 }
@@ -138,9 +189,18 @@ fn check(method: Method, obs: ObsSpace, action: ActionSpace, prefixes: &[&'stati
 }
 
 fn check_config(cfg: NetConfig, prefixes: &[&'static str]) {
+    for seed in SEEDS {
+        check_seeded(&cfg, seed, prefixes);
+    }
+}
+
+fn check_seeded(cfg: &NetConfig, seed: u64, prefixes: &[&'static str]) {
     let (method, obs) = (cfg.method, cfg.obs);
     let dev = device();
-    let model = ActorCritic::new(&cfg, &dev);
+    let model: ActorCritic = policy::weights::build(cfg, &dev, seed).map(&mut Jitter {
+        rng: Xorshift(seed ^ 0x6a09_e667_f3bc_c908),
+        scale: 0.1,
+    });
     let s1 = seq(&[
         ("pos(0.1,0.2,0.3) | pos(0.7,0.1,0.0)", "rad(0.4)"),
         ("EPSILON", "!pos(-0.5,0,0.5)"),
@@ -157,26 +217,20 @@ fn check_config(cfg: NetConfig, prefixes: &[&'static str]) {
             props: &props,
         },
     ];
-    let enc = EncodedTensors::new(&cfg, &encode(&cfg, &contexts), &dev);
+    let enc = EncodedTensors::new(cfg, &encode(cfg, &contexts), &dev);
     let b = 4;
-    let obs_t = Tensor::<2>::random([b, obs.len()], Distribution::Uniform(-1.0, 1.0), &dev);
+    let mut rng = Xorshift(0x2545f4914f6cdd1d ^ seed.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    let obs_t = rng.tensor([b, obs.len()], &dev);
     let ctx = Tensor::<1, Int>::from_data(TensorData::new(vec![0i64, 1, 1, 0], [b]), &dev);
     let width = model.head.weight.val().dims()[1];
     let weights = vec![
-        Tensor::<2>::random([b, 1], Distribution::Normal(0.0, 1.0), &dev),
-        Tensor::<2>::random([b, width], Distribution::Normal(0.0, 1.0), &dev),
-        Tensor::<2>::random([b, width], Distribution::Normal(0.0, 1.0), &dev),
-        Tensor::<2>::random([b, 1], Distribution::Normal(0.0, 1.0), &dev),
+        rng.tensor([b, 1], &dev),
+        rng.tensor([b, width], &dev),
+        rng.tensor([b, width], &dev),
+        rng.tensor([b, 1], &dev),
     ];
     let l = loss(&model, &obs_t, &enc, &ctx, &weights);
     let grads = l.backward();
-    let mut rng = 0x2545f4914f6cdd1du64;
-    let mut next = || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
     for prefix in prefixes {
         let mut c = Collect {
             path: Vec::new(),
@@ -212,26 +266,42 @@ fn check_config(cfg: NetConfig, prefixes: &[&'static str]) {
         });
         for (id, shape) in &c.found {
             let n: usize = shape.iter().product();
-            let v: Vec<f64> = (0..n).map(|_| next()).collect();
+            let v: Vec<f64> = (0..n).map(|_| rng.next()).collect();
             if let Some(g) = grad_of.get(id) {
                 analytic += g.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>();
             }
             dirs.insert(*id, v);
         }
-        let h = 1e-5;
-        let plus = model.clone().map(&mut Shift { dirs: &dirs, h });
-        let minus = model.clone().map(&mut Shift { dirs: &dirs, h: -h });
-        let fd = (scalar(loss(&plus, &obs_t, &enc, &ctx, &weights))
-            - scalar(loss(&minus, &obs_t, &enc, &ctx, &weights)))
-            / (2.0 * h);
+        let central = |h: f64| {
+            let plus = model.clone().map(&mut Shift { dirs: &dirs, h });
+            let minus = model.clone().map(&mut Shift { dirs: &dirs, h: -h });
+            (scalar(loss(&plus, &obs_t, &enc, &ctx, &weights))
+                - scalar(loss(&minus, &obs_t, &enc, &ctx, &weights)))
+                / (2.0 * h)
+        };
+        // Steps 1e-4 down to 1e-9: f64 rounding of the loss stays below 1e-6 of the difference
+        // there; units within 1e-7 of switching turn up in about one check in 500.
+        let mut differences = vec![central(1e-4)];
+        let mut smooth = None;
+        for h in [1e-5, 1e-6, 1e-7, 1e-8, 1e-9] {
+            let (coarse, fine) = (differences[differences.len() - 1], central(h));
+            differences.push(fine);
+            if (coarse - fine).abs() / coarse.abs().max(fine.abs()).max(1e-3) < 1e-5 {
+                smooth = Some(fine);
+                break;
+            }
+        }
+        let fd = smooth.unwrap_or_else(|| {
+            panic!("{method} {prefix} seed {seed}: no step without a switch, {differences:?}")
+        });
         let scale = analytic.abs().max(fd.abs()).max(1e-3);
         assert!(
             (analytic - fd).abs() / scale < 1e-4,
-            "{method} {prefix}: autodiff {analytic} vs finite difference {fd}"
+            "{method} {prefix} seed {seed}: autodiff {analytic} vs finite difference {fd}"
         );
         assert!(
             analytic.abs() > 1e-8,
-            "{method} {prefix}: zero gradient, the check is vacuous"
+            "{method} {prefix} seed {seed}: zero gradient, the check is vacuous"
         );
     }
 }
@@ -336,12 +406,13 @@ fn naive_baselines_and_film() {
 #[test]
 fn distribution_log_prob_and_entropy() {
     let dev = device();
+    let mut rng = Xorshift(0x9e37_79b9_7f4a_7c15);
     let b = 6;
     let a = 3;
-    let mean = Tensor::<2>::random([b, a], Distribution::Uniform(-0.8, 0.8), &dev).require_grad();
-    let std = Tensor::<2>::random([b, a], Distribution::Uniform(0.3, 1.5), &dev).require_grad();
-    let logit = Tensor::<2>::random([b, 1], Distribution::Uniform(-2.0, 2.0), &dev).require_grad();
-    let actions = Tensor::<2>::random([b, a], Distribution::Uniform(-1.0, 1.0), &dev);
+    let mean = rng.uniform([b, a], -0.8, 0.8, &dev).require_grad();
+    let std = rng.uniform([b, a], 0.3, 1.5, &dev).require_grad();
+    let logit = rng.uniform([b, 1], -2.0, 2.0, &dev).require_grad();
+    let actions = rng.uniform([b, a], -1.0, 1.0, &dev);
     let took = Tensor::<2>::from_data(
         TensorData::new(vec![0.0f64, 1.0, 0.0, 0.0, 1.0, 0.0], [b, 1]),
         &dev,
@@ -410,7 +481,7 @@ fn distribution_log_prob_and_entropy() {
         }
     }
     // Discrete: log-prob and entropy with the ε logit masked.
-    let logits = Tensor::<2>::random([b, 6], Distribution::Normal(0.0, 1.0), &dev).require_grad();
+    let logits = rng.uniform([b, 6], -2.0, 2.0, &dev).require_grad();
     let acts =
         Tensor::<2, Int>::from_data(TensorData::new(vec![5i64, 0, 2, 5, 1, 4], [b, 1]), &dev);
     let g = |l: Tensor<2>| {
@@ -466,7 +537,9 @@ fn gathered_grid_convolutions_equal_burn_conv2d() {
         ActionSpace::Discrete { n: 5 },
     );
     cfg.sizes.grid_channels = vec![16, 32, 32, 64];
-    let module = policy::observation::ObservationModule::new(&cfg, &dev);
+    let module = policy::weights::build_seeded(&dev, 7, || {
+        policy::observation::ObservationModule::new(&cfg, &dev)
+    });
     // The convolutions start with zero biases; give them some so they are compared too.
     let dirs: HashMap<ParamId, Vec<f64>> = module
         .convs2d
@@ -489,12 +562,13 @@ fn gathered_grid_convolutions_equal_burn_conv2d() {
         })
         .map(&mut Track);
     let b = 5;
-    let obs = Tensor::<2>::random([b, 2 * 21 * 21], Distribution::Uniform(0.0, 1.0), &dev);
+    let mut rng = Xorshift(0x2545f4914f6cdd1d);
+    let obs = rng.uniform([b, 2 * 21 * 21], 0.0, 1.0, &dev);
     let fast = module.forward(obs.clone(), None);
     let reference = module.grid_convolutions_reference(obs);
     assert_eq!(fast.dims(), reference.dims());
     assert_eq!(fast.dims(), [b, 64 * 3 * 3]);
-    let w = Tensor::<2>::random(fast.dims(), Distribution::Normal(0.0, 1.0), &dev);
+    let w = rng.tensor(fast.dims(), &dev);
     let max_diff = scalar((fast.clone() - reference.clone()).abs().max());
     assert!(max_diff < 1e-10, "features differ by {max_diff}");
     let g_fast = (fast * w.clone()).sum().backward();
@@ -555,7 +629,9 @@ fn grid_centroids_are_each_channels_mean_cell() {
     let (h, w) = (11usize, 13usize);
     let mut cfg = grid_config(h, w);
     cfg.grid_coordinates = true;
-    let module = policy::observation::ObservationModule::new(&cfg, &dev);
+    let module = policy::weights::build_seeded(&dev, 7, || {
+        policy::observation::ObservationModule::new(&cfg, &dev)
+    });
     let mut rows = Vec::new();
     let mut expected = Vec::new();
     let mut r = 0x9e3779b97f4a7c15u64;
@@ -626,7 +702,9 @@ fn grid_window_is_the_cells_around_the_agent_with_the_walls_marked() {
     let mut cfg = grid_config(h, w);
     cfg.grid_window = r;
     cfg.grid_coordinates = true;
-    let module = policy::observation::ObservationModule::new(&cfg, &dev);
+    let module = policy::weights::build_seeded(&dev, 7, || {
+        policy::observation::ObservationModule::new(&cfg, &dev)
+    });
     let side = 2 * r + 1;
     let mut rows = Vec::new();
     let mut expected = Vec::new();

@@ -147,7 +147,7 @@ fn crafted_messages_are_refused_counted_and_survived() {
     let device = policy::cpu_device();
     let build = |env: actor::EnvKind| {
         let net = learner::setup::net_config(env, Method::Plato, false);
-        weights::to_bytes(&weights::build(&net, &device), &net, ahead).expect("weights")
+        weights::to_bytes(&weights::build(&net, &device, 0), &net, ahead).expect("weights")
     };
     let mut nan = build(actor::EnvKind::Xyz);
     // The data region ends the file, and every parameter is f32.

@@ -1,0 +1,76 @@
+//! A seed fixes a network's initial weights even while other threads build networks of their
+//! own: burn's random source is one per process, so an unguarded seed-then-draw in one thread
+//! interleaves with another's draws (the embedded deployment builds the learner's network and
+//! every actor's at once).
+
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::prelude::*;
+use policy::config::{Method, NetConfig, Sizes};
+use policy::weights;
+use proto::{ActionSpace, ObsSpace, PredicateSpec, Proposition};
+
+fn config() -> NetConfig {
+    NetConfig {
+        method: Method::Plato,
+        obs: ObsSpace::Vector { dim: 5 },
+        action: ActionSpace::Continuous { dim: 2 },
+        predicates: vec![PredicateSpec::new("pos", 3)],
+        vocab: (0..4)
+            .map(|i| Proposition::instance("pos", vec![0.1 * i as f64, -0.2, 0.3]))
+            .collect(),
+        max_props: 4,
+        max_true: 1,
+        sizes: Sizes::tiny(),
+        std_head: Default::default(),
+        initial_std: None,
+        grid_coordinates: false,
+        grid_window: 0,
+    }
+}
+
+/// Every parameter's values, in module order.
+struct Values(Vec<f32>);
+
+impl ModuleVisitor for Values {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let data = param.val().into_data().convert::<f32>();
+        self.0.extend(data.iter::<f32>());
+    }
+}
+
+fn initial_weights(net: &NetConfig, seed: u64) -> Vec<f32> {
+    let model = weights::build(net, &policy::cpu_device(), seed);
+    let mut values = Values(Vec::new());
+    model.visit(&mut values);
+    values.0
+}
+
+#[test]
+fn a_seed_fixes_the_weights_whatever_other_threads_build() {
+    let net = config();
+    let seeds = [1u64, 2, 3];
+    let reference: Vec<Vec<f32>> = seeds.iter().map(|&s| initial_weights(&net, s)).collect();
+    assert_ne!(
+        reference[0], reference[1],
+        "different seeds, different weights"
+    );
+    assert!(
+        initial_weights(&net, 1) == reference[0],
+        "sequential rebuild"
+    );
+    std::thread::scope(|scope| {
+        for t in 0..6usize {
+            let (net, reference) = (&net, &reference);
+            scope.spawn(move || {
+                for round in 0..20 {
+                    let i = (t + round) % seeds.len();
+                    assert!(
+                        initial_weights(net, seeds[i]) == reference[i],
+                        "thread {t}, round {round}: seed {} built other weights",
+                        seeds[i]
+                    );
+                }
+            });
+        }
+    });
+}
