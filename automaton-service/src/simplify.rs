@@ -132,6 +132,15 @@ struct Simplifier<'a> {
     budget: usize,
 }
 
+/// The binary temporal operators, as [`Simplifier::absorbs`] names them.
+#[derive(Clone, Copy)]
+enum Temporal {
+    U,
+    W,
+    R,
+    M,
+}
+
 impl Simplifier<'_> {
     fn eventual(&self, f: FormulaId) -> bool {
         is_eventual(self.arena, f)
@@ -204,7 +213,7 @@ impl Simplifier<'_> {
                 let (a, b) = (kids[0], kids[1]);
                 // φ U e ≡ e; a ⇒ b gives a U b ≡ b; a ⇒ c gives a U G c ≡ G c,
                 // a U (c U d) ≡ c U d and a U (c W d) ≡ c W d.
-                if self.eventual(b) || self.implies(a, b) || self.absorbs(a, b, &Node::U(a, b)) {
+                if self.eventual(b) || self.implies(a, b) || self.absorbs(Temporal::U, a, b) {
                     b
                 } else if self.valid_or(b, a) {
                     // a ∨ b valid: a U b ≡ F b
@@ -216,7 +225,7 @@ impl Simplifier<'_> {
             Node::W(..) => {
                 let (a, b) = (kids[0], kids[1]);
                 // a ⇒ c gives a W G c ≡ G c and a W (c W d) ≡ c W d.
-                if self.implies(a, b) || self.absorbs(a, b, &Node::W(a, b)) {
+                if self.implies(a, b) || self.absorbs(Temporal::W, a, b) {
                     b
                 } else if self.valid_or(b, a) {
                     // a ∨ b valid: a W b ≡ tt
@@ -231,7 +240,7 @@ impl Simplifier<'_> {
                 let (a, b) = (kids[0], kids[1]);
                 // φ R u ≡ u; b ⇒ a gives a R b ≡ b; c ⇒ a gives a R F c ≡ F c,
                 // a R (c R d) ≡ c R d and a R (c M d) ≡ c M d.
-                if self.universal(b) || self.implies(b, a) || self.absorbs(a, b, &Node::R(a, b)) {
+                if self.universal(b) || self.implies(b, a) || self.absorbs(Temporal::R, a, b) {
                     b
                 } else if self.disjoint(a, b) {
                     // a ∧ b unsatisfiable: nothing releases b, a R b ≡ G b
@@ -243,7 +252,7 @@ impl Simplifier<'_> {
             Node::M(..) => {
                 let (a, b) = (kids[0], kids[1]);
                 // c ⇒ a gives a M F c ≡ F c and a M (c M d) ≡ c M d.
-                if self.implies(b, a) || self.absorbs(a, b, &Node::M(a, b)) {
+                if self.implies(b, a) || self.absorbs(Temporal::M, a, b) {
                     b
                 } else if self.disjoint(a, b) {
                     // a ∧ b unsatisfiable: a M b ≡ ff
@@ -257,21 +266,21 @@ impl Simplifier<'_> {
         }
     }
 
-    /// Whether `op` (`a U b`, `a W b`, `a R b` or `a M b`) is `b` because `b` absorbs it:
-    /// `b = G c`, `c U d` or `c W d` under `U`, `G c` or `c W d` under `W`, with `a ⇒ c`
-    /// (`a` holds only where `c` does, so waiting for `b` under `a` is waiting under `c`); the
-    /// duals `F c`, `c R d`, `c M d` under `R` and `F c`, `c M d` under `M`, with `c ⇒ a`.
-    fn absorbs(&mut self, a: FormulaId, b: FormulaId, op: &Node) -> bool {
+    /// Whether `a op b` is `b` because `b` absorbs it: `b = G c`, `c U d` or `c W d` under
+    /// `U`, `G c` or `c W d` under `W`, with `a ⇒ c` (`a` holds only where `c` does, so waiting
+    /// for `b` under `a` is waiting under `c`); the duals `F c`, `c R d`, `c M d` under `R` and
+    /// `F c`, `c M d` under `M`, with `c ⇒ a`.
+    fn absorbs(&mut self, op: Temporal, a: FormulaId, b: FormulaId) -> bool {
         let c = match (op, self.arena.node(b)) {
-            (Node::U(..), &(Node::Glob(c) | Node::U(c, _) | Node::W(c, _)))
-            | (Node::W(..), &(Node::Glob(c) | Node::W(c, _)))
-            | (Node::R(..), &(Node::Fin(c) | Node::R(c, _) | Node::M(c, _)))
-            | (Node::M(..), &(Node::Fin(c) | Node::M(c, _))) => c,
+            (Temporal::U, &(Node::Glob(c) | Node::U(c, _) | Node::W(c, _)))
+            | (Temporal::W, &(Node::Glob(c) | Node::W(c, _)))
+            | (Temporal::R, &(Node::Fin(c) | Node::R(c, _) | Node::M(c, _)))
+            | (Temporal::M, &(Node::Fin(c) | Node::M(c, _))) => c,
             _ => return false,
         };
         match op {
-            Node::U(..) | Node::W(..) => self.implies(a, c),
-            _ => self.implies(c, a),
+            Temporal::U | Temporal::W => self.implies(a, c),
+            Temporal::R | Temporal::M => self.implies(c, a),
         }
     }
 

@@ -103,9 +103,51 @@ pub fn to_bytes(
     model
         .save_into(&mut store)
         .map_err(|e| WeightsError::Format(e.to_string()))?;
-    store
+    let bytes = store
         .get_bytes()
-        .map_err(|e| WeightsError::Format(e.to_string()))
+        .map_err(|e| WeightsError::Format(e.to_string()))?;
+    Ok(with_sorted_header(bytes))
+}
+
+/// The same file with its JSON header's keys sorted. Burn's writer keeps the metadata in a
+/// hash map, so equal weights came out as files differing in the header's key order from run
+/// to run; sorted, a seed fixes the bytes. The header keeps its length (it is the same JSON,
+/// padded with spaces as before), so the data offsets stand.
+fn with_sorted_header(mut bytes: Vec<u8>) -> Vec<u8> {
+    use std::collections::BTreeMap;
+    let Some(len) = bytes
+        .get(..8)
+        .and_then(|b| <[u8; 8]>::try_from(b).ok())
+        .map(u64::from_le_bytes)
+        .and_then(|n| usize::try_from(n).ok())
+    else {
+        return bytes;
+    };
+    let Some(header) = bytes.get(8..8usize.saturating_add(len)) else {
+        return bytes;
+    };
+    let Ok(entries) = serde_json::from_slice::<BTreeMap<String, serde_json::Value>>(header) else {
+        return bytes;
+    };
+    let sorted: BTreeMap<&String, serde_json::Value> = entries
+        .iter()
+        .map(|(key, value)| {
+            let value = match value.as_object() {
+                Some(object) => serde_json::to_value(object.iter().collect::<BTreeMap<_, _>>())
+                    .unwrap_or_else(|_| value.clone()),
+                None => value.clone(),
+            };
+            (key, value)
+        })
+        .collect();
+    match serde_json::to_vec(&sorted) {
+        Ok(mut json) if json.len() <= len => {
+            json.resize(len, b' ');
+            bytes[8..8 + len].copy_from_slice(&json);
+            bytes
+        }
+        _ => bytes,
+    }
 }
 
 /// The version and configuration stored with weights, without loading them.

@@ -1,7 +1,7 @@
 //! A seed fixes a network's initial weights even while other threads build networks of their
 //! own: burn's random source is one per process, so an unguarded seed-then-draw in one thread
 //! interleaves with another's draws (the embedded deployment builds the learner's network and
-//! every actor's at once).
+//! every actor's at once). And equal weights make equal files.
 
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::prelude::*;
@@ -73,4 +73,24 @@ fn a_seed_fixes_the_weights_whatever_other_threads_build() {
             });
         }
     });
+}
+
+#[test]
+fn equal_weights_make_equal_files_that_load_back() {
+    let net = config();
+    let device = policy::cpu_device();
+    let files: Vec<Vec<u8>> = (0..4)
+        .map(|_| weights::to_bytes(&weights::build(&net, &device, 9), &net, 7).expect("weights"))
+        .collect();
+    assert!(files.iter().all(|f| f == &files[0]), "one seed, one file");
+    let (version, read) = weights::read_header(&files[0]).expect("header");
+    assert_eq!((version, &read), (7, &net));
+    let mut other = weights::build(&net, &device, 10);
+    assert_eq!(weights::load(&mut other, &files[0]).expect("loads"), 7);
+    let mut values = Values(Vec::new());
+    other.visit(&mut values);
+    assert!(
+        values.0 == initial_weights(&net, 9),
+        "the file holds the weights"
+    );
 }

@@ -46,6 +46,15 @@ fn build_services(dir: &Path) -> Result<(), String> {
     // resolves features without dev-dependencies and relinks them (minutes, in CI), while this
     // is a no-op after that command and builds the same binaries after `cargo test -p e2e`.
     let mut cmd = Command::new(cargo);
+    // Without the variables cargo sets for this test process: build scripts that watch one of
+    // them (ring's watches CARGO_MANIFEST_DIR) would see it change, and rebuild ring, rustls,
+    // zenoh and the whole workspace above them (six minutes in CI), and again at the next
+    // outer build.
+    for (key, _) in std::env::vars_os() {
+        if key.to_str().is_some_and(set_by_cargo_for_tests) {
+            cmd.env_remove(&key);
+        }
+    }
     cmd.args(["test", "--workspace", "--no-run", "--quiet", "--profile"])
         .arg(if profile == "debug" { "dev" } else { profile })
         .arg("--target-dir")
@@ -60,6 +69,24 @@ fn build_services(dir: &Path) -> Result<(), String> {
              `cargo build --release --workspace`, or set PLATO_E2E_NO_BUILD=1 to use those there"
         ))
     }
+}
+
+/// Whether `key` is one of the variables cargo sets for the crate it runs (its manifest, package
+/// and binary names), as opposed to those that configure cargo itself (`CARGO_HOME`,
+/// `CARGO_TARGET_DIR`, `CARGO_PROFILE_*`, …), which the inner build keeps.
+fn set_by_cargo_for_tests(key: &str) -> bool {
+    matches!(
+        key,
+        "CARGO_MANIFEST_DIR"
+            | "CARGO_MANIFEST_PATH"
+            | "CARGO_CRATE_NAME"
+            | "CARGO_BIN_NAME"
+            | "CARGO_PRIMARY_PACKAGE"
+            | "CARGO_TARGET_TMPDIR"
+            | "CARGO_RUSTC_CURRENT_DIR"
+            | "OUT_DIR"
+    ) || key.starts_with("CARGO_PKG_")
+        || key.starts_with("CARGO_BIN_EXE_")
 }
 
 /// A loopback port nobody listens on, outside the ephemeral range (see
