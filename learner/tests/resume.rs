@@ -1,7 +1,9 @@
 //! A resumed run continues exactly: a run of 2 updates, extended with `--resume` to 4, gives
 //! the same metrics for updates 3 and 4 and the same final weights as a run of 4 updates in
 //! one go (checkpoints every 2 updates, so both pass a checkpoint boundary at update 2); for a
-//! synchronous run and for a pipelined one with two actors.
+//! synchronous run and for a pipelined one with two actors. And a seed fixes a whole run: two
+//! fresh runs with two actors write the same metrics and the same final weights file, byte for
+//! byte.
 
 mod common;
 
@@ -92,4 +94,24 @@ fn pipelined_resume_matches_the_uninterrupted_one() {
     let sync = train(&xyz_run(&base.join("s"), 7, config, false)).unwrap();
     assert_eq!(rows(&sync, 0)[..1], rows(&pipelined, 0)[..1]);
     assert_ne!(rows(&sync, 0)[1], rows(&pipelined, 0)[1]);
+}
+
+#[test]
+fn a_seed_fixes_the_whole_run() {
+    let _one_at_a_time = serial();
+    let base = Scratch::new("same-seed");
+    let run = |name: &str| {
+        let mut config = small_xyz(8, 32, 3);
+        config.ppo.minibatch_size = 64;
+        config.ppo.epochs = 2;
+        config.num_actors = 2;
+        let out = base.join(name);
+        let summary = train(&xyz_run(&out, 11, config, false)).unwrap();
+        let weights = std::fs::read(out.join("final.safetensors")).unwrap();
+        (rows(&summary, 0), weights)
+    };
+    let (first, second) = (run("a"), run("b"));
+    assert_eq!(first.0.len(), 3);
+    assert_eq!(first.0, second.0, "same seed, same metrics");
+    assert!(first.1 == second.1, "same seed, same final weights file");
 }

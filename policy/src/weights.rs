@@ -55,9 +55,9 @@ pub fn with_stable_ids<M: Module>(module: M) -> M {
 }
 
 /// Held from seeding burn's random source to the last initial draw. The source is one per
-/// process, so without it a network built in one thread takes draws meant for another's (the
-/// embedded deployment builds the learner's and every actor's at once) and a seed no longer
-/// fixes the weights.
+/// process, so without it a network built in one thread takes draws meant for another's (test
+/// threads did; embedded actors receiving their first weights build theirs at once) and a seed
+/// no longer fixes the weights.
 static SEEDED_BUILD: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// A freshly initialised network with stable ids; `seed` fixes its weights, whatever other

@@ -1,7 +1,7 @@
 //! A seed fixes a network's initial weights even while other threads build networks of their
 //! own: burn's random source is one per process, so an unguarded seed-then-draw in one thread
-//! interleaves with another's draws (the embedded deployment builds the learner's network and
-//! every actor's at once). And equal weights make equal files.
+//! interleaves with another's draws (as parallel test threads' did). And equal weights make
+//! equal files.
 
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::prelude::*;
