@@ -126,20 +126,12 @@ fn with_sorted_header(mut bytes: Vec<u8>) -> Vec<u8> {
     let Some(header) = bytes.get(8..8usize.saturating_add(len)) else {
         return bytes;
     };
-    let Ok(entries) = serde_json::from_slice::<BTreeMap<String, serde_json::Value>>(header) else {
+    // Every top-level value (the metadata and each tensor's entry) is an object: maps of
+    // maps, read and written in key order.
+    type Header = BTreeMap<String, BTreeMap<String, serde_json::Value>>;
+    let Ok(sorted) = serde_json::from_slice::<Header>(header) else {
         return bytes;
     };
-    let sorted: BTreeMap<&String, serde_json::Value> = entries
-        .iter()
-        .map(|(key, value)| {
-            let value = match value.as_object() {
-                Some(object) => serde_json::to_value(object.iter().collect::<BTreeMap<_, _>>())
-                    .unwrap_or_else(|_| value.clone()),
-                None => value.clone(),
-            };
-            (key, value)
-        })
-        .collect();
     match serde_json::to_vec(&sorted) {
         Ok(mut json) if json.len() <= len => {
             json.resize(len, b' ');
