@@ -2,7 +2,7 @@
 //! settings, readable from TOML. `configs/<env>.toml` holds each environment's defaults.
 
 use actor::EnvKind;
-use policy::{Sizes, StdHead};
+use policy::{MeanHead, Sizes, StdHead};
 use serde::{Deserialize, Serialize};
 
 /// PPO hyperparameters (Table 4 of the paper).
@@ -168,14 +168,19 @@ pub struct TrainConfig {
     /// e.g. `actor_critic = [128, 128]`): the CPU profiles.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub sizes: toml::Table,
-    /// Continuous actions: `bounded` (the paper's state-dependent head, default) or `log_std`
-    /// (state-independent learned log standard deviations).
+    /// Continuous actions: `bounded` (the paper's state-dependent head, default), `log_std`
+    /// (state-independent learned log standard deviations) or `state_log_std` (a learned log
+    /// standard deviation per state, squashed into a fixed range).
     #[serde(default, skip_serializing_if = "is_bounded")]
     pub std_head: StdHead,
-    /// With `std_head = "log_std"`: the standard deviation actions start from (default
+    /// With `std_head = "log_std"` or `"state_log_std"`: the standard deviation actions start
+    /// from (default
     /// ln 2 ≈ 0.69, the bounded head's at initialisation).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_std: Option<f32>,
+    /// `"linear"`: the actor's mean without the paper's `tanh` (the environment clips).
+    #[serde(default, skip_serializing_if = "MeanHead::is_tanh")]
+    pub mean_head: MeanHead,
     /// The embedded run's actors collect the next rollout while the learner updates (policy lag
     /// 1, deterministic; `learner::training::Pacing::Pipelined`). Off: each rollout waits for the
     /// update before it (synchronous PPO, as the paper trains).
@@ -219,6 +224,7 @@ impl TrainConfig {
             sizes: toml::Table::new(),
             std_head: StdHead::Bounded,
             initial_std: None,
+            mean_head: MeanHead::Tanh,
             pipeline: false,
             grid_coordinates: false,
             grid_window: 0,
@@ -230,11 +236,17 @@ impl TrainConfig {
         let c: TrainConfig = toml::from_str(text).map_err(|e| format!("invalid config: {e}"))?;
         c.ppo.validate()?;
         if let Some(s) = c.initial_std {
-            if c.std_head != StdHead::LogStd {
-                return Err("initial_std needs std_head = \"log_std\"".into());
+            if !c.std_head.takes_initial_std() {
+                return Err("initial_std needs std_head = \"log_std\" or \"state_log_std\"".into());
             }
             if !(s.is_finite() && s > 0.0 && s <= 10.0) {
                 return Err(format!("initial_std = {s} is not a deviation in (0, 10]"));
+            }
+            let (lo, hi) = (policy::config::LOG_STD_MIN, policy::config::LOG_STD_MAX);
+            if c.std_head == StdHead::StateLogStd && !(lo < s.ln() && s.ln() < hi) {
+                return Err(format!(
+                    "initial_std = {s} is outside state_log_std's range (e^{lo}, e^{hi})"
+                ));
             }
         }
         if c.grid_window > policy::config::MAX_GRID_WINDOW {
@@ -425,6 +437,26 @@ mod tests {
         let log_std = model.log_std.expect("a log std").val().into_data();
         let v: Vec<f32> = log_std.try_to_vec::<f32>().unwrap();
         assert!(v.iter().all(|x| (x - 0.3f32.ln()).abs() < 1e-6), "{v:?}");
+
+        // The per-state head takes it too, inside its squashing range only.
+        let c = with("std_head = \"state_log_std\"\n", "0.3").unwrap();
+        assert_eq!(c.initial_std, Some(0.3));
+        for bad in ["0.005", "7.5"] {
+            let err = with("std_head = \"state_log_std\"\n", bad).unwrap_err();
+            assert!(err.contains("range"), "{bad}: {err}");
+        }
+        // Its networks start there in every state: the weights are small, the bias says 0.3.
+        net.std_head = StdHead::StateLogStd;
+        let model = policy::weights::build(&net, &policy::cpu_device(), 0);
+        let bias = model
+            .log_std_head
+            .expect("a log std head")
+            .bias
+            .expect("a bias");
+        let b: Vec<f32> = bias.val().into_data().try_to_vec::<f32>().unwrap();
+        let (lo, hi) = (policy::config::LOG_STD_MIN, policy::config::LOG_STD_MAX);
+        let std = |z: f32| ((z.tanh() + 1.0) * 0.5 * (hi - lo) + lo).exp();
+        assert!(b.iter().all(|&z| (std(z) - 0.3).abs() < 1e-5), "{b:?}");
     }
 
     #[test]
@@ -447,6 +479,11 @@ mod tests {
         assert!(!base.contains("std_head"), "the default is not written");
         let c = TrainConfig::from_toml(&format!("std_head = \"log_std\"\n{base}")).unwrap();
         assert_eq!(c.std_head, StdHead::LogStd);
+        assert!(!base.contains("mean_head"), "the default is not written");
+        let c = TrainConfig::from_toml(&format!("mean_head = \"linear\"\n{base}")).unwrap();
+        assert_eq!(c.mean_head, MeanHead::Linear);
+        let err = TrainConfig::from_toml(&format!("mean_head = \"relu\"\n{base}")).unwrap_err();
+        assert!(err.contains("mean_head") || err.contains("relu"), "{err}");
         assert!(
             !base.contains("grid_coordinates"),
             "the default is not written"

@@ -71,10 +71,6 @@ pub fn net_config(env: EnvKind, method: Method, paper_networks: bool) -> NetConf
 pub fn net_config_sized(env: EnvKind, method: Method, sizes: Sizes) -> NetConfig {
     let probe = AnyEnv::by_kind(env);
     NetConfig {
-        method,
-        obs: probe.obs_shape(),
-        action: probe.action_space(),
-        predicates: env.predicate_specs(),
         vocab: if method.uses_position_tokens() || method == Method::Plato {
             Vec::new()
         } else {
@@ -83,10 +79,12 @@ pub fn net_config_sized(env: EnvKind, method: Method, sizes: Sizes) -> NetConfig
         max_props: max_template_props(env),
         max_true: max_true(env),
         sizes,
-        std_head: policy::config::StdHead::default(),
-        initial_std: None,
-        grid_coordinates: false,
-        grid_window: 0,
+        ..NetConfig::new(
+            method,
+            probe.obs_shape(),
+            probe.action_space(),
+            env.predicate_specs(),
+        )
     }
 }
 

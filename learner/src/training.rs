@@ -157,6 +157,7 @@ pub fn run_learner(
     let mut net = net_config_sized(opts.run.env, opts.run.method, sizes);
     net.std_head = c.std_head;
     net.initial_std = c.initial_std;
+    net.mean_head = c.mean_head;
     if !net.vocab.is_empty() {
         // The token baselines' vocabulary is the training set, the ablation's grid included.
         net.vocab = crate::setup::training_vocabulary(opts.run.env, opts.run.rgb_grid);

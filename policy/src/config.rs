@@ -232,6 +232,40 @@ pub enum StdHead {
     /// One learned log standard deviation per action dimension, the same in every state
     /// (CleanRL's), unbounded; it starts at the bounded head's initial `softplus(0)`.
     LogStd,
+    /// A log standard deviation per state: `W·h + b` squashed by `tanh` into
+    /// [`LOG_STD_MIN`, `LOG_STD_MAX`] (CleanRL's SAC actor), so the policy can be precise in
+    /// some states and explore in others; it starts at `initial_std` in every state.
+    StateLogStd,
+}
+
+/// How the continuous actor gives its mean action.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MeanHead {
+    /// The paper's: `tanh(W·h + b)`, inside the action box, so full speed needs saturation.
+    #[default]
+    Tanh,
+    /// `W·h + b` unbounded (CleanRL's PPO); the environment clips the action to the box, so a
+    /// mean beyond it acts at full speed whatever the noise.
+    Linear,
+}
+
+impl MeanHead {
+    pub fn is_tanh(&self) -> bool {
+        *self == MeanHead::Tanh
+    }
+}
+
+/// [`StdHead::StateLogStd`]: the smallest log standard deviation (σ ≈ 0.0067).
+pub const LOG_STD_MIN: f32 = -5.0;
+/// [`StdHead::StateLogStd`]: the largest log standard deviation (σ ≈ 7.4).
+pub const LOG_STD_MAX: f32 = 2.0;
+
+impl StdHead {
+    /// Whether `initial_std` applies: the heads that start from a chosen deviation.
+    pub fn takes_initial_std(self) -> bool {
+        matches!(self, StdHead::LogStd | StdHead::StateLogStd)
+    }
 }
 
 /// Everything that shapes a policy network.
@@ -253,7 +287,11 @@ pub struct NetConfig {
     /// Continuous actions: how the standard deviation is parameterised.
     #[serde(default)]
     pub std_head: StdHead,
-    /// `log_std` head: the standard deviation it starts from (default `softplus(0)` = ln 2).
+    /// Continuous actions: whether the mean goes through `tanh`.
+    #[serde(default, skip_serializing_if = "MeanHead::is_tanh")]
+    pub mean_head: MeanHead,
+    /// `log_std` and `state_log_std` heads: the standard deviation they start from (default
+    /// `softplus(0)` = ln 2).
     /// Only fresh networks use it; loaded weights carry their own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_std: Option<f32>,
@@ -276,6 +314,32 @@ fn is_zero(v: &usize) -> bool {
 pub const MAX_GRID_WINDOW: usize = 10;
 
 impl NetConfig {
+    /// A network for `method` over these spaces and predicates with the paper's sizes, no
+    /// token vocabulary, one proposition slot, and every option that is not the paper's off;
+    /// callers set the rest with struct-update syntax.
+    pub fn new(
+        method: Method,
+        obs: ObsSpace,
+        action: ActionSpace,
+        predicates: Vec<PredicateSpec>,
+    ) -> NetConfig {
+        NetConfig {
+            method,
+            obs,
+            action,
+            predicates,
+            vocab: Vec::new(),
+            max_props: 1,
+            max_true: 1,
+            sizes: Sizes::default(),
+            std_head: StdHead::default(),
+            mean_head: MeanHead::default(),
+            initial_std: None,
+            grid_coordinates: false,
+            grid_window: 0,
+        }
+    }
+
     /// Whether this network can act in an environment of these spaces and predicates, at a
     /// bounded size. Actors check the configuration weights arrive with before building it.
     /// A predicate's domain may be absent (networks saved before domains existed) but not

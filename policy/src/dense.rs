@@ -11,6 +11,7 @@
 use burn::nn::Linear;
 use rayon::prelude::*;
 
+use crate::config::{LOG_STD_MAX, LOG_STD_MIN};
 use crate::layers::{Mlp, to_vec};
 use crate::model::ActorCritic;
 
@@ -130,9 +131,13 @@ pub struct DensePolicy {
     std_head: Option<Layer>,
     /// The state-independent deviations, `exp(log_std)`.
     std: Option<Vec<f32>>,
+    /// The per-state log deviation's layer, squashed into the range by `tanh`.
+    log_std_head: Option<Layer>,
     eps_head: Option<Layer>,
-    /// Continuous actions: the mean goes through `tanh`.
+    /// Continuous actions (a deviation and an ε logit come with the mean).
     continuous: bool,
+    /// Continuous actions: the mean goes through `tanh` ([`crate::MeanHead::Tanh`]).
+    tanh_mean: bool,
     obs_dim: usize,
     seq_dim: usize,
     params_dim: usize,
@@ -166,8 +171,10 @@ impl DensePolicy {
             head: Layer::from_linear(&model.head),
             std_head: model.std_head.as_ref().map(Layer::from_linear),
             std,
+            log_std_head: model.log_std_head.as_ref().map(Layer::from_linear),
             eps_head: model.eps_head.as_ref().map(Layer::from_linear),
             continuous,
+            tanh_mean: !model.linear_mean,
             obs_dim: obs_in,
             seq_dim: joint.checked_sub(obs_out)?,
             params_dim,
@@ -259,18 +266,28 @@ impl DensePolicy {
                 value,
             };
         }
-        head.iter_mut().for_each(|v| *v = v.tanh());
+        if self.tanh_mean {
+            head.iter_mut().for_each(|v| *v = v.tanh());
+        }
         let dim = self.head.d_out;
-        let std = match (&self.std_head, &self.std) {
-            (Some(l), _) => {
+        let std = match (&self.std_head, &self.std, &self.log_std_head) {
+            (Some(l), _, _) => {
                 let mut s = Vec::new();
                 l.apply(&h, rows, &mut s);
                 // softplus(tanh(·)), as burn's `softplus(·, 1)`: ln(1 + eˣ)
                 s.iter_mut().for_each(|v| *v = v.tanh().exp().ln_1p());
                 s
             }
-            (None, Some(std)) => std.iter().copied().cycle().take(rows * dim).collect(),
-            (None, None) => Vec::new(),
+            (None, Some(std), _) => std.iter().copied().cycle().take(rows * dim).collect(),
+            (None, None, Some(l)) => {
+                let mut s = Vec::new();
+                l.apply(&h, rows, &mut s);
+                let half = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
+                s.iter_mut()
+                    .for_each(|v| *v = ((v.tanh() + 1.0) * half + LOG_STD_MIN).exp());
+                s
+            }
+            (None, None, None) => Vec::new(),
         };
         let mut eps = Vec::new();
         if let Some(l) = &self.eps_head {

@@ -351,18 +351,15 @@ mod tests {
 
     fn config(method: Method) -> NetConfig {
         NetConfig {
-            method,
-            obs: ObsSpace::Vector { dim: 3 },
-            action: ActionSpace::Continuous { dim: 3 },
-            predicates: vec![PredicateSpec::new("pos", 3)],
             vocab: vec![Proposition::instance("pos", vec![0.0, 0.0, 0.0])],
             max_props: 4,
-            max_true: 1,
             sizes: Sizes::tiny(),
-            std_head: Default::default(),
-            initial_std: None,
-            grid_coordinates: false,
-            grid_window: 0,
+            ..NetConfig::new(
+                method,
+                ObsSpace::Vector { dim: 3 },
+                ActionSpace::Continuous { dim: 3 },
+                vec![PredicateSpec::new("pos", 3)],
+            )
         }
     }
 

@@ -30,7 +30,7 @@ pub mod sequence;
 pub mod weights;
 
 pub use burn;
-pub use config::{Method, NetConfig, Sizes, StdHead};
+pub use config::{MeanHead, Method, NetConfig, Sizes, StdHead};
 pub use encode::{Encoded, TaskContext, encode};
 pub use model::{ActorCritic, PolicyOutput};
 pub use sequence::EncodedTensors;

@@ -9,7 +9,7 @@ use burn::tensor::Int;
 use burn::tensor::activation::{softplus, tanh};
 use proto::ActionSpace;
 
-use crate::config::{Method, NetConfig, StdHead};
+use crate::config::{LOG_STD_MAX, LOG_STD_MIN, MeanHead, Method, NetConfig, StdHead};
 use crate::layers::{Mlp, linear};
 use crate::observation::ObservationModule;
 use crate::sequence::{EncodedTensors, SequenceModule};
@@ -22,16 +22,29 @@ pub struct ActorCritic {
     /// SIAMS: task parameters → FiLM scale and offset of the observation embedding.
     pub film: Option<Mlp>,
     pub actor: Mlp,
-    /// Continuous: mean (tanh); discrete: the logits of the actions and ε.
+    /// Continuous: mean (through tanh unless `linear_mean`); discrete: the logits of the
+    /// actions and ε.
     pub head: Linear,
+    /// Continuous, [`MeanHead::Linear`]: the mean is the head's output as it is.
+    pub linear_mean: bool,
     /// Continuous, [`StdHead::Bounded`]: standard deviation, `softplus(tanh(·))`.
     pub std_head: Option<Linear>,
     /// Continuous, [`StdHead::LogStd`]: the state-independent log standard deviations `[A]`.
     pub log_std: Option<Param<Tensor<1>>>,
+    /// Continuous, [`StdHead::StateLogStd`]: the log standard deviation before its `tanh`
+    /// squashing into [`LOG_STD_MIN`, `LOG_STD_MAX`].
+    pub log_std_head: Option<Linear>,
     /// Continuous: the ε logit.
     pub eps_head: Option<Linear>,
     pub critic: Mlp,
     pub action_dim: usize,
+}
+
+/// [`StdHead::StateLogStd`]: the pre-`tanh` value whose squashed log deviation is `log_std`
+/// (clamped just inside the range, where `atanh` is finite).
+pub fn squashed_log_std_inverse(log_std: f32) -> f32 {
+    let unit = 2.0 * (log_std - LOG_STD_MIN) / (LOG_STD_MAX - LOG_STD_MIN) - 1.0;
+    unit.clamp(-0.999, 0.999).atanh()
 }
 
 /// Distribution parameters and values for a batch.
@@ -70,29 +83,40 @@ impl ActorCritic {
         let mut critic = critic_body;
         critic.layers.push(linear(hidden, 1, 1.0, device));
         critic.relu_out = false;
-        let (head, std_head, log_std, eps_head, action_dim) = match config.action {
+        // By default softplus(0) = ln 2: the bounded head's deviation at initialisation.
+        let start = config.initial_std.unwrap_or(std::f32::consts::LN_2).ln();
+        let (head, std_head, log_std, log_std_head, eps_head, action_dim) = match config.action {
             ActionSpace::Continuous { dim } => {
-                let (std_head, log_std) = match config.std_head {
-                    StdHead::Bounded => (Some(linear(hidden, dim, 0.01, device)), None),
+                let (std_head, log_std, log_std_head) = match config.std_head {
+                    StdHead::Bounded => (Some(linear(hidden, dim, 0.01, device)), None, None),
                     StdHead::LogStd => {
-                        // By default softplus(0) = ln 2: the bounded head's deviation at
-                        // initialisation.
-                        let start = config.initial_std.unwrap_or(std::f32::consts::LN_2).ln();
                         let v = Tensor::<1>::full([dim], start, device);
-                        (None, Some(Param::from_tensor(v)))
+                        (None, Some(Param::from_tensor(v)), None)
+                    }
+                    StdHead::StateLogStd => {
+                        let mut l = linear(hidden, dim, 0.01, device);
+                        let b = Tensor::<1>::full([dim], squashed_log_std_inverse(start), device);
+                        l.bias = Some(Param::from_tensor(b));
+                        (None, None, Some(l))
                     }
                 };
                 (
                     linear(hidden, dim, 0.01, device),
                     std_head,
                     log_std,
+                    log_std_head,
                     Some(linear(hidden, 1, 0.01, device)),
                     dim,
                 )
             }
-            ActionSpace::Discrete { n } => {
-                (linear(hidden, n + 1, 0.01, device), None, None, None, n)
-            }
+            ActionSpace::Discrete { n } => (
+                linear(hidden, n + 1, 0.01, device),
+                None,
+                None,
+                None,
+                None,
+                n,
+            ),
         };
         ActorCritic {
             sequence,
@@ -100,8 +124,10 @@ impl ActorCritic {
             film,
             actor,
             head,
+            linear_mean: config.mean_head == MeanHead::Linear,
             std_head,
             log_std,
+            log_std_head,
             eps_head,
             critic,
             action_dim,
@@ -155,18 +181,26 @@ impl ActorCritic {
         let h = self.actor.forward(x.clone());
         let value = self.critic.forward(x).squeeze_dim(1);
         let b = h.dims()[0];
-        let std = match (&self.std_head, &self.log_std) {
+        let std = match (&self.std_head, &self.log_std, &self.log_std_head) {
             // The paper's actor: a tanh output layer for mean and standard deviation, the
             // latter through a softplus, which bounds it to (0.31, 1.31).
-            (Some(sh), _) => Some(softplus(tanh(sh.forward(h.clone())), 1.0)),
-            (None, Some(log_std)) => {
+            (Some(sh), _, _) => Some(softplus(tanh(sh.forward(h.clone())), 1.0)),
+            (None, Some(log_std), _) => {
                 Some(log_std.val().exp().unsqueeze_dim::<2>(0).repeat_dim(0, b))
             }
-            (None, None) => None,
+            (None, None, Some(lh)) => {
+                let half = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
+                let log_std = tanh(lh.forward(h.clone())).add_scalar(1.0).mul_scalar(half);
+                Some(log_std.add_scalar(LOG_STD_MIN).exp())
+            }
+            (None, None, None) => None,
         };
         match (std, &self.eps_head) {
             (Some(std), Some(eh)) => PolicyOutput {
-                head: tanh(self.head.forward(h.clone())),
+                head: match self.linear_mean {
+                    true => self.head.forward(h.clone()),
+                    false => tanh(self.head.forward(h.clone())),
+                },
                 std: Some(std),
                 eps_logit: Some(eh.forward(h)),
                 value,

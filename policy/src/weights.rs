@@ -225,18 +225,14 @@ pub(crate) mod tests {
     /// A tiny PlatoLTL network over a 3-D vector observation with these predicates.
     pub(crate) fn tiny(predicates: Vec<PredicateSpec>) -> NetConfig {
         NetConfig {
-            method: Method::Plato,
-            obs: ObsSpace::Vector { dim: 3 },
-            action: ActionSpace::Continuous { dim: 3 },
-            predicates,
-            vocab: vec![],
             max_props: 4,
-            max_true: 1,
             sizes: Sizes::tiny(),
-            std_head: Default::default(),
-            initial_std: None,
-            grid_coordinates: false,
-            grid_window: 0,
+            ..NetConfig::new(
+                Method::Plato,
+                ObsSpace::Vector { dim: 3 },
+                ActionSpace::Continuous { dim: 3 },
+                predicates,
+            )
         }
     }
 

@@ -6,7 +6,7 @@
 use burn::module::{Module, ModuleMapper, Param};
 use burn::prelude::*;
 use burn::tensor::TensorData;
-use policy::config::{Method, NetConfig, Sizes, StdHead};
+use policy::config::{MeanHead, Method, NetConfig, Sizes, StdHead};
 use policy::inference::InferencePolicy;
 use policy::weights;
 use proto::{
@@ -17,20 +17,18 @@ use rand_chacha::ChaCha8Rng;
 
 fn config(method: Method, action: ActionSpace, std_head: StdHead) -> NetConfig {
     NetConfig {
-        method,
-        obs: ObsSpace::Vector { dim: 3 },
-        action,
-        predicates: vec![PredicateSpec::new("pos", 3)],
         vocab: (0..4)
             .map(|i| Proposition::instance("pos", vec![0.1 * i as f64, -0.2, 0.3]))
             .collect(),
         max_props: 4,
-        max_true: 1,
         sizes: Sizes::tiny(),
         std_head,
-        initial_std: None,
-        grid_coordinates: false,
-        grid_window: 0,
+        ..NetConfig::new(
+            method,
+            ObsSpace::Vector { dim: 3 },
+            action,
+            vec![PredicateSpec::new("pos", 3)],
+        )
     }
 }
 
@@ -100,18 +98,44 @@ fn the_fused_forward_equals_burns() {
     let continuous = ActionSpace::Continuous { dim: 3 };
     let discrete = ActionSpace::Discrete { n: 4 };
     let cases = [
-        (Method::Plato, continuous, StdHead::Bounded),
-        (Method::Plato, continuous, StdHead::LogStd),
-        (Method::Plato, discrete, StdHead::Bounded),
-        (Method::Deepltl, continuous, StdHead::LogStd),
-        (Method::Ltlgnn, continuous, StdHead::LogStd),
-        (Method::DeepltlNaive, continuous, StdHead::LogStd),
-        (Method::LtlgnnNaive, continuous, StdHead::Bounded),
-        (Method::Siams, continuous, StdHead::LogStd),
+        (Method::Plato, continuous, StdHead::Bounded, MeanHead::Tanh),
+        (Method::Plato, continuous, StdHead::LogStd, MeanHead::Tanh),
+        (
+            Method::Plato,
+            continuous,
+            StdHead::StateLogStd,
+            MeanHead::Tanh,
+        ),
+        (Method::Plato, continuous, StdHead::LogStd, MeanHead::Linear),
+        (Method::Plato, discrete, StdHead::Bounded, MeanHead::Tanh),
+        (Method::Deepltl, continuous, StdHead::LogStd, MeanHead::Tanh),
+        (Method::Ltlgnn, continuous, StdHead::LogStd, MeanHead::Tanh),
+        (
+            Method::DeepltlNaive,
+            continuous,
+            StdHead::LogStd,
+            MeanHead::Tanh,
+        ),
+        (
+            Method::LtlgnnNaive,
+            continuous,
+            StdHead::Bounded,
+            MeanHead::Tanh,
+        ),
+        (Method::Siams, continuous, StdHead::LogStd, MeanHead::Tanh),
+        (
+            Method::Siams,
+            continuous,
+            StdHead::StateLogStd,
+            MeanHead::Linear,
+        ),
     ];
     let ctxs = contexts(5);
-    for (k, (method, action, std_head)) in cases.into_iter().enumerate() {
-        let net = config(method, action, std_head);
+    for (k, (method, action, std_head, mean_head)) in cases.into_iter().enumerate() {
+        let net = NetConfig {
+            mean_head,
+            ..config(method, action, std_head)
+        };
         let mut p = policy_with_random_weights(&net, 40 + k as u64);
         assert!(
             p.fused(),
@@ -124,7 +148,7 @@ fn the_fused_forward_equals_burns() {
                 .collect();
             let fused = p.outputs(&obs, &refs);
             let burn = p.forward_with_burn(&obs, &refs);
-            let name = format!("{method:?} {action:?} {std_head:?} batch {b}");
+            let name = format!("{method:?} {action:?} {std_head:?} {mean_head:?} batch {b}");
             close(&format!("{name} head"), &fused.head, &burn.head);
             close(&format!("{name} value"), &fused.value, &burn.value);
             match (&fused.std, &burn.std) {
@@ -152,5 +176,33 @@ fn the_fused_forward_equals_burns() {
                 "{name}: head"
             );
         }
+    }
+}
+
+#[test]
+fn the_linear_mean_is_the_tanh_means_argument() {
+    let continuous = ActionSpace::Continuous { dim: 3 };
+    let ctxs = contexts(3);
+    let refs: Vec<&Context> = ctxs.iter().collect();
+    let obs: Vec<f32> = (0..9).map(|i| (i as f32 / 4.0) - 1.0).collect();
+    let tanh_net = config(Method::Plato, continuous, StdHead::LogStd);
+    let linear_net = NetConfig {
+        mean_head: MeanHead::Linear,
+        ..tanh_net.clone()
+    };
+    // Same seed, same weights: only the output of the mean differs.
+    let mut bounded = policy_with_random_weights(&tanh_net, 7);
+    let mut linear = policy_with_random_weights(&linear_net, 7);
+    for (b, l) in [
+        (bounded.outputs(&obs, &refs), linear.outputs(&obs, &refs)),
+        (
+            bounded.forward_with_burn(&obs, &refs),
+            linear.forward_with_burn(&obs, &refs),
+        ),
+    ] {
+        let squashed: Vec<f32> = l.head.iter().map(|v| v.tanh()).collect();
+        close("tanh of the linear mean", &squashed, &b.head);
+        assert!(l.head.iter().any(|v| v.abs() > 1.0), "{:?}", l.head);
+        close("value", &l.value, &b.value);
     }
 }

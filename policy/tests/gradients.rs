@@ -78,11 +78,8 @@ fn seq(steps: &[(&str, &str)]) -> Sequence {
 }
 
 fn config(method: Method, obs: ObsSpace, action: ActionSpace) -> NetConfig {
+    let predicates = vec![PredicateSpec::new("pos", 3), PredicateSpec::new("rad", 1)];
     NetConfig {
-        method,
-        obs,
-        action,
-        predicates: vec![PredicateSpec::new("pos", 3), PredicateSpec::new("rad", 1)],
         vocab: vec![
             Proposition::instance("pos", vec![0.1, 0.2, 0.3]),
             Proposition::instance("pos", vec![-0.5, 0.0, 0.5]),
@@ -91,10 +88,7 @@ fn config(method: Method, obs: ObsSpace, action: ActionSpace) -> NetConfig {
         max_props: 3,
         max_true: 2,
         sizes: Sizes::tiny(),
-        std_head: Default::default(),
-        initial_std: None,
-        grid_coordinates: false,
-        grid_window: 0,
+        ..NetConfig::new(method, obs, action, predicates)
     }
 }
 
@@ -338,6 +332,29 @@ fn state_independent_log_std() {
     );
     cfg.std_head = policy::StdHead::LogStd;
     check_config(cfg, &["log_std", "head", "eps_head", "actor"]);
+}
+
+#[test]
+fn state_dependent_log_std() {
+    let mut cfg = config(
+        Method::Plato,
+        ObsSpace::Vector { dim: 3 },
+        ActionSpace::Continuous { dim: 3 },
+    );
+    cfg.std_head = policy::StdHead::StateLogStd;
+    check_config(cfg, &["log_std_head", "head", "eps_head", "actor"]);
+}
+
+#[test]
+fn linear_mean() {
+    let mut cfg = config(
+        Method::Plato,
+        ObsSpace::Vector { dim: 3 },
+        ActionSpace::Continuous { dim: 3 },
+    );
+    cfg.std_head = policy::StdHead::LogStd;
+    cfg.mean_head = policy::MeanHead::Linear;
+    check_config(cfg, &["log_std", "head", "actor"]);
 }
 
 #[test]

@@ -11,20 +11,17 @@ use proto::{ActionSpace, ObsSpace, PredicateSpec, Proposition};
 
 fn config() -> NetConfig {
     NetConfig {
-        method: Method::Plato,
-        obs: ObsSpace::Vector { dim: 5 },
-        action: ActionSpace::Continuous { dim: 2 },
-        predicates: vec![PredicateSpec::new("pos", 3)],
         vocab: (0..4)
             .map(|i| Proposition::instance("pos", vec![0.1 * i as f64, -0.2, 0.3]))
             .collect(),
         max_props: 4,
-        max_true: 1,
         sizes: Sizes::tiny(),
-        std_head: Default::default(),
-        initial_std: None,
-        grid_coordinates: false,
-        grid_window: 0,
+        ..NetConfig::new(
+            Method::Plato,
+            ObsSpace::Vector { dim: 5 },
+            ActionSpace::Continuous { dim: 2 },
+            vec![PredicateSpec::new("pos", 3)],
+        )
     }
 }
 
