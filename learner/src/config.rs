@@ -352,10 +352,12 @@ mod tests {
         let small = read("xyz-cpu-small.toml");
 
         assert_eq!(stable.std_head, StdHead::LogStd);
+        assert_eq!(stable.mean_head, MeanHead::Linear);
         assert!(stable.ppo.anneal_lr && !stable.ppo.anneal_ent);
         assert_eq!(stable.ppo.ent_coef, 0.0);
         assert_eq!(stable.ppo.total_steps, 20_000_000);
         stable.std_head = StdHead::Bounded;
+        stable.mean_head = MeanHead::Tanh;
         stable.ppo.anneal_lr = false;
         stable.ppo.ent_coef = small.ppo.ent_coef;
         stable.ppo.total_steps = small.ppo.total_steps;
@@ -366,7 +368,8 @@ mod tests {
         stable.sizes = small.sizes.clone();
         assert_eq!(stable, small);
         // RGBZoneEnv's and XYXYEnv's stable configs are XYZ's recipe with their own Table 4
-        // discount and time limit, and their own widths.
+        // discount and time limit, and their own widths; they keep the tanh mean their shipped
+        // runs trained with.
         let xyz_stable = read("xyz-cpu-stable.toml");
         for (env, name) in [
             ("rgb_zone", "rgb_zone-cpu-stable.toml"),
@@ -379,6 +382,8 @@ mod tests {
                 (paper.ppo.gamma, paper.ppo.max_episode_length),
                 "{name}"
             );
+            assert_eq!(c.mean_head, MeanHead::Tanh, "{name}");
+            c.mean_head = xyz_stable.mean_head;
             c.ppo.gamma = xyz_stable.ppo.gamma;
             c.ppo.max_episode_length = xyz_stable.ppo.max_episode_length;
             c.sizes = xyz_stable.sizes.clone();
