@@ -323,37 +323,34 @@ fn platoltl_embeddings_gcn_gru_and_heads() {
     );
 }
 
+/// A PlatoLTL network over XYZ-like spaces with these actor heads.
+fn continuous_heads(std_head: policy::StdHead, mean_head: policy::MeanHead) -> NetConfig {
+    NetConfig {
+        std_head,
+        mean_head,
+        ..config(
+            Method::Plato,
+            ObsSpace::Vector { dim: 3 },
+            ActionSpace::Continuous { dim: 3 },
+        )
+    }
+}
+
 #[test]
 fn state_independent_log_std() {
-    let mut cfg = config(
-        Method::Plato,
-        ObsSpace::Vector { dim: 3 },
-        ActionSpace::Continuous { dim: 3 },
-    );
-    cfg.std_head = policy::StdHead::LogStd;
+    let cfg = continuous_heads(policy::StdHead::LogStd, policy::MeanHead::Tanh);
     check_config(cfg, &["log_std", "head", "eps_head", "actor"]);
 }
 
 #[test]
 fn state_dependent_log_std() {
-    let mut cfg = config(
-        Method::Plato,
-        ObsSpace::Vector { dim: 3 },
-        ActionSpace::Continuous { dim: 3 },
-    );
-    cfg.std_head = policy::StdHead::StateLogStd;
+    let cfg = continuous_heads(policy::StdHead::StateLogStd, policy::MeanHead::Tanh);
     check_config(cfg, &["log_std_head", "head", "eps_head", "actor"]);
 }
 
 #[test]
 fn linear_mean() {
-    let mut cfg = config(
-        Method::Plato,
-        ObsSpace::Vector { dim: 3 },
-        ActionSpace::Continuous { dim: 3 },
-    );
-    cfg.std_head = policy::StdHead::LogStd;
-    cfg.mean_head = policy::MeanHead::Linear;
+    let cfg = continuous_heads(policy::StdHead::LogStd, policy::MeanHead::Linear);
     check_config(cfg, &["log_std", "head", "actor"]);
 }
 
