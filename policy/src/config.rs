@@ -261,6 +261,20 @@ pub const LOG_STD_MIN: f32 = -5.0;
 /// [`StdHead::StateLogStd`]: the largest log standard deviation (σ ≈ 7.4).
 pub const LOG_STD_MAX: f32 = 2.0;
 
+/// [`StdHead::StateLogStd`]: the standard deviation of a head output `z`,
+/// `exp(LOG_STD_MIN + (tanh z + 1)·(LOG_STD_MAX − LOG_STD_MIN)/2)` (CleanRL's SAC squashing).
+pub fn squashed_std(z: f32) -> f32 {
+    ((z.tanh() + 1.0) * 0.5 * (LOG_STD_MAX - LOG_STD_MIN) + LOG_STD_MIN).exp()
+}
+
+/// [`StdHead::StateLogStd`]: the head output whose squashed log deviation is `log_std`, the
+/// inverse of [`squashed_std`]'s logarithm (clamped just inside the range, where `atanh` is
+/// finite).
+pub fn squashed_log_std_inverse(log_std: f32) -> f32 {
+    let unit = 2.0 * (log_std - LOG_STD_MIN) / (LOG_STD_MAX - LOG_STD_MIN) - 1.0;
+    unit.clamp(-0.999, 0.999).atanh()
+}
+
 impl StdHead {
     /// Whether `initial_std` applies: the heads that start from a chosen deviation.
     pub fn takes_initial_std(self) -> bool {
@@ -426,6 +440,29 @@ impl NetConfig {
             self.max_props + 1
         } else {
             self.vocab.len() + 1
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The bias that starts a state-dependent head at `initial_std` gives that deviation
+        /// back through the forward pass's squashing, anywhere inside the range.
+        #[test]
+        fn squashed_std_inverts_its_inverse(log_std in (LOG_STD_MIN + 0.01)..(LOG_STD_MAX - 0.01)) {
+            let std = squashed_std(squashed_log_std_inverse(log_std));
+            prop_assert!((std.ln() - log_std).abs() < 1e-3, "{} vs {}", std.ln(), log_std);
+        }
+
+        /// Every head output, however large, maps into the range.
+        #[test]
+        fn squashed_std_stays_in_range(z in -1e6f32..1e6) {
+            let s = squashed_std(z);
+            prop_assert!(LOG_STD_MIN.exp() * 0.999 <= s && s <= LOG_STD_MAX.exp() * 1.001, "{z} -> {s}");
         }
     }
 }

@@ -11,7 +11,7 @@
 use burn::nn::Linear;
 use rayon::prelude::*;
 
-use crate::config::{LOG_STD_MAX, LOG_STD_MIN};
+use crate::config::squashed_std;
 use crate::layers::{Mlp, to_vec};
 use crate::model::ActorCritic;
 
@@ -282,9 +282,7 @@ impl DensePolicy {
             (None, None, Some(l)) => {
                 let mut s = Vec::new();
                 l.apply(&h, rows, &mut s);
-                let half = 0.5 * (LOG_STD_MAX - LOG_STD_MIN);
-                s.iter_mut()
-                    .for_each(|v| *v = ((v.tanh() + 1.0) * half + LOG_STD_MIN).exp());
+                s.iter_mut().for_each(|v| *v = squashed_std(*v));
                 s
             }
             (None, None, None) => Vec::new(),

@@ -9,6 +9,7 @@ use burn::tensor::Int;
 use burn::tensor::activation::{softplus, tanh};
 use proto::ActionSpace;
 
+use crate::config::squashed_log_std_inverse;
 use crate::config::{LOG_STD_MAX, LOG_STD_MIN, MeanHead, Method, NetConfig, StdHead};
 use crate::layers::{Mlp, linear};
 use crate::observation::ObservationModule;
@@ -38,13 +39,6 @@ pub struct ActorCritic {
     pub eps_head: Option<Linear>,
     pub critic: Mlp,
     pub action_dim: usize,
-}
-
-/// [`StdHead::StateLogStd`]: the pre-`tanh` value whose squashed log deviation is `log_std`
-/// (clamped just inside the range, where `atanh` is finite).
-pub fn squashed_log_std_inverse(log_std: f32) -> f32 {
-    let unit = 2.0 * (log_std - LOG_STD_MIN) / (LOG_STD_MAX - LOG_STD_MIN) - 1.0;
-    unit.clamp(-0.999, 0.999).atanh()
 }
 
 /// Distribution parameters and values for a batch.
