@@ -66,11 +66,15 @@ args=(serve --listen "$learner_ep" --connect "$automaton_ep" --env "$env" --meth
 "$bin/learner" "${args[@]}" >"$out/logs/learner.log" 2>&1 &
 learner_pid=$!
 
+# A [curriculum] table in the training configuration is the actors' to follow.
+actor_curriculum=()
+[ -n "$config" ] && grep -q '^\[curriculum' "$config" && actor_curriculum=(--curriculum "$config")
+
 for ((a = 0; a < actors; a++)); do
   share=$(( total_envs / actors + (a < total_envs % actors ? 1 : 0) ))
   "$bin/actor" serve --connect "$learner_ep" --connect "$automaton_ep" --env "$env" --id "$a" \
     --num-envs "$share" --num-steps "$num_steps" --seed "$seed" --max-episode-length "$max_len" \
-    >"$out/logs/actor-$a.log" 2>&1 &
+    "${actor_curriculum[@]}" >"$out/logs/actor-$a.log" 2>&1 &
   pids+=($!)
 done
 

@@ -14,7 +14,7 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use actor::curriculum::CurriculumConfig;
+use actor::curriculum::{CurriculumConfig, CurriculumSpec};
 use actor::env::{AnyEnv, Env, EnvConfig, EnvKind, EnvRng};
 use actor::propsets::{PropSetConfig, PropSetKind};
 use actor::random_episodes::{Rollout, TaskArg, parse_task_arg};
@@ -161,6 +161,10 @@ enum Command {
         /// RGBZoneEnv: collect on the N × N × N colour grid (`learner serve --rgb-grid N`).
         #[arg(long, value_name = "N", value_parser = rgb_grid_side)]
         rgb_grid: Option<usize>,
+        /// Follow the `[curriculum]` table of this TOML file instead of the paper's curriculum
+        /// (the run's training configuration, as `learner serve --train-config` reads it).
+        #[arg(long, value_name = "FILE")]
+        curriculum: Option<PathBuf>,
     },
     /// Print the training curricula (Table 5) as TOML.
     Curriculum {
@@ -181,6 +185,21 @@ enum Command {
 }
 
 /// A `--rgb-grid` side within [`actor::propsets::RGB_GRID_SIDES`].
+/// The `[curriculum]` table of a TOML file, on `env`; other keys of the file are not read.
+fn curriculum_of_file(path: &std::path::Path, env: EnvKind) -> Result<CurriculumConfig, String> {
+    let where_ = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{where_}: {e}"))?;
+    let mut table: toml::Table = toml::from_str(&text).map_err(|e| format!("{where_}: {e}"))?;
+    let Some(value) = table.remove("curriculum") else {
+        return Err(format!("{where_}: no [curriculum] table"));
+    };
+    let spec: CurriculumSpec = value
+        .try_into()
+        .map_err(|e| format!("{where_}: [curriculum]: {e}"))?;
+    spec.for_env(env)
+        .map_err(|e| format!("{where_}: [curriculum]: {e}"))
+}
+
 fn rgb_grid_side(s: &str) -> Result<usize, String> {
     let (lo, hi) = actor::propsets::RGB_GRID_SIDES;
     match s.parse::<usize>() {
@@ -237,7 +256,12 @@ fn run(cli: Cli) -> Result<(), String> {
             eval_episodes,
             eval_unseen,
             rgb_grid,
+            curriculum,
         } => {
+            let curriculum = match curriculum {
+                None => CurriculumConfig::paper(env),
+                Some(path) => curriculum_of_file(&path, env)?,
+            };
             let props = if continuous {
                 PropSetKind::Continuous
             } else {
@@ -255,7 +279,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     },
                     max_steps: max_episode_length,
                 },
-                curriculum: CurriculumConfig::paper(env),
+                curriculum,
                 num_envs,
                 num_steps,
                 seed,
@@ -372,5 +396,36 @@ mod tests {
     fn cli_is_consistent() {
         use clap::CommandFactory;
         super::Cli::command().debug_assert();
+    }
+
+    /// `actor serve --curriculum FILE` reads a training configuration's `[curriculum]` table
+    /// and ignores its other keys; a file without one, or a table the environment cannot
+    /// sample, is refused with the file named.
+    #[test]
+    fn a_training_config_gives_the_actors_its_curriculum() {
+        use actor::curriculum::TaskShape;
+        use actor::env::EnvKind;
+        let dir = std::env::temp_dir().join(format!("actor-curriculum-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("train.toml");
+        let table = "[curriculum]\nwindow = 7\n[[curriculum.stages]]\n\
+                     tasks = [{ type = \"reach_stay\", p = 1.0, stay = 5, avoid = 0 }]\n";
+        std::fs::write(
+            &file,
+            format!("std_head = \"log_std\"\n[ppo]\nnum_envs = 3\n{table}"),
+        )
+        .unwrap();
+        let c = super::curriculum_of_file(&file, EnvKind::RgbZone).unwrap();
+        assert_eq!((c.env, c.window, c.stages.len()), (EnvKind::RgbZone, 7, 1));
+        assert!(matches!(&c.stages[0].tasks[0].shape, TaskShape::ReachStay(s) if s.stay == 5));
+        let err = super::curriculum_of_file(&file, EnvKind::Xyz).unwrap_err();
+        assert!(
+            err.contains("train.toml") && err.contains("reach_stay"),
+            "{err}"
+        );
+        std::fs::write(&file, "[ppo]\nnum_envs = 3\n").unwrap();
+        let err = super::curriculum_of_file(&file, EnvKind::RgbZone).unwrap_err();
+        assert!(err.contains("no [curriculum] table"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

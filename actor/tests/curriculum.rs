@@ -4,7 +4,8 @@
 use std::collections::VecDeque;
 
 use actor::curriculum::{
-    CurriculumConfig, Fallback, Metric, ReachAvoidShape, Span, Stage, StageTask, TaskShape,
+    ConfigError, CurriculumConfig, CurriculumSpec, Fallback, Metric, ReachAvoidShape, Span, Stage,
+    StageTask, TaskShape,
 };
 use actor::env::fallout::{CELLS, SIDE};
 use actor::env::{AnyEnv, Env, EnvKind, EnvRng, FalloutWorld};
@@ -534,4 +535,60 @@ fn feasibility_checker_rejects_walled_goals() {
     assert!(fallout_feasible(&w, &spec("loc(0,20)", "loc(1,20) | loc(0,19)")).is_err());
     assert!(!w.task_feasible(&[4 * SIDE + 14], &[0.5]));
     assert!(w.task_feasible(&[4 * SIDE + 4], &[0.5]));
+}
+
+/// A curriculum without its environment (a training configuration's `[curriculum]` table)
+/// gives back the paper's on the environment it came from, and refuses the environments whose
+/// sampler has no such task.
+#[test]
+fn a_spec_is_a_curriculum_on_the_environments_that_sample_its_shapes() {
+    for env in EnvKind::ALL {
+        let paper = CurriculumConfig::paper(env);
+        let spec = CurriculumSpec {
+            window: paper.window,
+            metric: paper.metric,
+            fallback: paper.fallback,
+            stages: paper.stages.clone(),
+        };
+        let text = toml::to_string(&spec).unwrap();
+        let back: CurriculumSpec = toml::from_str(&text).unwrap();
+        assert_eq!(back.for_env(env).unwrap(), paper, "{env}");
+        let has = |name: &str| {
+            paper
+                .stages
+                .iter()
+                .flat_map(|s| &s.tasks)
+                .any(|t| t.shape.name() == name)
+        };
+        for other in EnvKind::ALL {
+            let fits = (!has("reach_stay") || other == EnvKind::RgbZone)
+                && (!has("rad_stay") || other == EnvKind::Fallout);
+            match spec.for_env(other) {
+                Ok(c) => assert!(fits && c.env == other, "{env} on {other}"),
+                Err(ConfigError::Shape {
+                    env: e,
+                    stage,
+                    shape,
+                }) => {
+                    assert!(!fits && e == other, "{env} on {other}");
+                    let t = &paper.stages[stage - 1].tasks;
+                    assert!(
+                        t.iter().any(|t| t.shape.name() == shape),
+                        "{env} on {other}"
+                    );
+                }
+                Err(e) => panic!("{env} on {other}: {e}"),
+            }
+        }
+    }
+    let empty = CurriculumSpec {
+        window: 4,
+        metric: Metric::SuccessRate,
+        fallback: None,
+        stages: Vec::new(),
+    };
+    assert!(matches!(
+        empty.for_env(EnvKind::Xyz),
+        Err(ConfigError::NoStages(EnvKind::Xyz))
+    ));
 }

@@ -2,6 +2,7 @@
 //! settings, readable from TOML. `configs/<env>.toml` holds each environment's defaults.
 
 use actor::EnvKind;
+use actor::curriculum::{CurriculumConfig, CurriculumSpec};
 use policy::{MeanHead, Sizes, StdHead};
 use serde::{Deserialize, Serialize};
 
@@ -194,6 +195,10 @@ pub struct TrainConfig {
     /// of the agent, every channel (`policy::NetConfig::grid_window`; 0: none). Not the paper's.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub grid_window: usize,
+    /// A curriculum that replaces the paper's (Table 5) for the run's environment: `window`,
+    /// `metric`, `fallback` and `[[curriculum.stages]]` as in `actor/data/curricula.toml`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curriculum: Option<CurriculumSpec>,
 }
 
 fn is_zero(v: &usize) -> bool {
@@ -228,6 +233,16 @@ impl TrainConfig {
             pipeline: false,
             grid_coordinates: false,
             grid_window: 0,
+            curriculum: None,
+        }
+    }
+
+    /// The curriculum the run's actors follow on `env`: the `[curriculum]` table, or the
+    /// paper's.
+    pub fn curriculum(&self, env: EnvKind) -> Result<CurriculumConfig, String> {
+        match &self.curriculum {
+            None => Ok(CurriculumConfig::paper(env)),
+            Some(spec) => spec.for_env(env).map_err(|e| format!("[curriculum]: {e}")),
         }
     }
 
@@ -258,6 +273,14 @@ impl TrainConfig {
         }
         for env in EnvKind::ALL {
             c.sizes(env)?;
+        }
+        // Which environment the table is for is only known at training; here it must fit one.
+        if c.curriculum.is_some() {
+            let tried: Vec<Result<CurriculumConfig, String>> =
+                EnvKind::ALL.iter().map(|&env| c.curriculum(env)).collect();
+            if !tried.iter().any(Result::is_ok) {
+                return Err(tried.into_iter().find_map(Result::err).unwrap_or_default());
+            }
         }
         Ok(c)
     }
@@ -459,8 +482,7 @@ mod tests {
             .bias
             .expect("a bias");
         let b: Vec<f32> = bias.val().into_data().try_to_vec::<f32>().unwrap();
-        let (lo, hi) = (policy::config::LOG_STD_MIN, policy::config::LOG_STD_MAX);
-        let std = |z: f32| ((z.tanh() + 1.0) * 0.5 * (hi - lo) + lo).exp();
+        let std = policy::config::squashed_std;
         assert!(b.iter().all(|&z| (std(z) - 0.3).abs() < 1e-5), "{b:?}");
     }
 

@@ -59,7 +59,7 @@ pub fn envs_of(num_envs: usize, actors: usize, a: usize) -> usize {
 }
 
 /// The configuration of embedded actor `a`.
-pub fn actor_config(opts: &TrainOptions, a: usize) -> ActorConfig {
+pub fn actor_config(opts: &TrainOptions, curriculum: &CurriculumConfig, a: usize) -> ActorConfig {
     let c = &opts.config;
     let actors = c.num_actors.max(1);
     let mut env = env_config(opts.env, opts.props, opts.seed);
@@ -68,7 +68,7 @@ pub fn actor_config(opts: &TrainOptions, a: usize) -> ActorConfig {
     ActorConfig {
         id: a as u32,
         env,
-        curriculum: CurriculumConfig::paper(opts.env),
+        curriculum: curriculum.clone(),
         num_envs: envs_of(c.ppo.num_envs, actors, a),
         num_steps: c.ppo.num_steps,
         seed: opts.seed,
@@ -85,6 +85,10 @@ pub fn actor_config(opts: &TrainOptions, a: usize) -> ActorConfig {
 /// Trains in one process: opens an isolated zenoh session and runs the automaton service,
 /// `num_actors` actor threads and the learner on it.
 pub fn train(opts: &TrainOptions) -> Result<TrainSummary, LearnerError> {
+    let curriculum = opts
+        .config
+        .curriculum(opts.env)
+        .map_err(LearnerError::Config)?;
     let session = transport::open(&ConnectArgs::default())?;
     let keys = Keys::new(transport::keys::DEFAULT_PREFIX);
     let stop = Arc::new(AtomicBool::new(false));
@@ -100,7 +104,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, LearnerError> {
             session.clone(),
             keys.clone(),
             stop.clone(),
-            actor_config(opts, a),
+            actor_config(opts, &curriculum, a),
         );
         handles.push(
             std::thread::Builder::new()

@@ -190,6 +190,67 @@ fn default_window() -> usize {
     128
 }
 
+/// A curriculum without its environment: a training configuration's `[curriculum]` table,
+/// which replaces the paper's curriculum for the run's environment
+/// ([`CurriculumSpec::for_env`]). Same keys as an entry of `data/curricula.toml` but `env`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurriculumSpec {
+    #[serde(default = "default_window")]
+    pub window: usize,
+    #[serde(default)]
+    pub metric: Metric,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fallback: Option<Fallback>,
+    pub stages: Vec<Stage>,
+}
+
+impl CurriculumSpec {
+    /// The curriculum on `env`, refused where a stage is empty or a task shape has no sampler
+    /// on `env` (a reach-stay on FalloutWorld, a radiation stay elsewhere).
+    pub fn for_env(&self, env: EnvKind) -> Result<CurriculumConfig, ConfigError> {
+        for (stage, s) in self.stages.iter().enumerate() {
+            if let Some(t) = s.tasks.iter().find(|t| !t.shape.applies_to(env)) {
+                return Err(ConfigError::Shape {
+                    env,
+                    stage: stage + 1,
+                    shape: t.shape.name(),
+                });
+            }
+        }
+        let c = CurriculumConfig {
+            env,
+            window: self.window,
+            metric: self.metric,
+            fallback: self.fallback,
+            stages: self.stages.clone(),
+        };
+        c.validate()?;
+        Ok(c)
+    }
+}
+
+impl TaskShape {
+    /// The shape's `type` in the TOML files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            TaskShape::ReachAvoid(_) => "reach_avoid",
+            TaskShape::ReachStay(_) => "reach_stay",
+            TaskShape::RadStay(_) => "rad_stay",
+        }
+    }
+
+    /// Whether [`sampler::sample`] draws this shape on `env` (rather than warning and
+    /// drawing a one-step reach).
+    pub fn applies_to(&self, env: EnvKind) -> bool {
+        match self {
+            TaskShape::ReachAvoid(_) => true,
+            TaskShape::ReachStay(_) => env == EnvKind::RgbZone,
+            TaskShape::RadStay(_) => env == EnvKind::Fallout,
+        }
+    }
+}
+
 #[derive(Deserialize, Serialize)]
 struct CurriculaFile {
     curriculum: Vec<CurriculumConfig>,
@@ -208,6 +269,14 @@ pub enum ConfigError {
     Window,
     #[error("no curriculum for {0}")]
     Missing(EnvKind),
+    #[error(
+        "stage {stage} of the {env} curriculum has a {shape} task, which {env} has no sampler for"
+    )]
+    Shape {
+        env: EnvKind,
+        stage: usize,
+        shape: &'static str,
+    },
     #[error("a curriculum state that does not fit its configuration: {0}")]
     State(String),
 }
