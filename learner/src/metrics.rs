@@ -39,14 +39,18 @@ pub struct Row {
     /// The same two on the unseen propositions (`--eval-unseen`).
     pub eval_success_unseen: Option<f64>,
     pub eval_length_unseen: Option<f64>,
+    /// Fraction of the update's transitions on which the ε-action was allowed.
+    pub eps_allowed: f64,
+    /// Fraction of those on which the policy took it (0 where none was allowed).
+    pub eps_taken: f64,
 }
 
 impl Row {
-    const HEADER: &'static str = "update,step,seconds,steps_per_second,episodes,success_rate,mean_return,mean_length,stage,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,eval_success,eval_length,eval_success_unseen,eval_length_unseen";
+    const HEADER: &'static str = "update,step,seconds,steps_per_second,episodes,success_rate,mean_return,mean_length,stage,policy_loss,value_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,eval_success,eval_length,eval_success_unseen,eval_length_unseen,eps_allowed,eps_taken";
 
     fn csv(&self) -> String {
         format!(
-            "{},{},{:.3},{:.1},{},{:.4},{:.4},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{},{}",
+            "{},{},{:.3},{:.1},{},{:.4},{:.4},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{},{},{:.5},{:.5}",
             self.update,
             self.step,
             self.seconds,
@@ -67,6 +71,8 @@ impl Row {
             opt(self.eval_length, 2),
             opt(self.eval_success_unseen, 4),
             opt(self.eval_length_unseen, 2),
+            self.eps_allowed,
+            self.eps_taken,
         )
     }
 
@@ -84,6 +90,8 @@ impl Row {
             ("loss/clip_fraction", self.clip_fraction as f32),
             ("loss/grad_norm", self.grad_norm as f32),
             ("loss/explained_variance", self.explained_variance as f32),
+            ("train/eps_allowed", self.eps_allowed as f32),
+            ("train/eps_taken", self.eps_taken as f32),
         ];
         let evals = [
             ("eval/reach_avoid_success", self.eval_success),
@@ -131,6 +139,9 @@ impl Row {
                 eval_length: f.get(17).and_then(|v| v.parse().ok()),
                 eval_success_unseen: f.get(18).and_then(|v| v.parse().ok()),
                 eval_length_unseen: f.get(19).and_then(|v| v.parse().ok()),
+                // And before these, 20.
+                eps_allowed: f.get(20).and_then(|v| v.parse().ok()).unwrap_or(0.0),
+                eps_taken: f.get(21).and_then(|v| v.parse().ok()).unwrap_or(0.0),
             });
         }
         Ok(rows)
@@ -611,6 +622,8 @@ mod tests {
             eval_length: Some(123.25),
             eval_success_unseen: Some(0.375),
             eval_length_unseen: Some(200.5),
+            eps_allowed: 0.125,
+            eps_taken: 0.5,
             ..Row::default()
         };
         {

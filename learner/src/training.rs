@@ -799,6 +799,17 @@ fn metrics_row(
     let episodes: Vec<&proto::EpisodeStats> = batches.iter().flat_map(|b| &b.episodes).collect();
     let k = episodes.len().max(1) as f64;
     let evals: Vec<proto::EvalSummary> = batches.iter().filter_map(|b| b.eval).collect();
+    let transitions: usize = batches.iter().map(|b| b.eps_allowed.len()).sum();
+    let allowed: usize = batches
+        .iter()
+        .flat_map(|b| &b.eps_allowed)
+        .filter(|&&a| a)
+        .count();
+    let taken: usize = batches
+        .iter()
+        .flat_map(|b| &b.took_eps)
+        .filter(|&&t| t)
+        .count();
     // Each actor evaluates the same templates: the figures are their means.
     let mean = |f: &dyn Fn(&proto::EvalSummary) -> Option<f64>| {
         let v: Vec<f64> = evals.iter().filter_map(f).collect();
@@ -829,6 +840,8 @@ fn metrics_row(
         eval_length: mean(&|e| Some(e.length)),
         eval_success_unseen: mean(&|e| e.unseen_success),
         eval_length_unseen: mean(&|e| e.unseen_length),
+        eps_allowed: allowed as f64 / (transitions.max(1)) as f64,
+        eps_taken: taken as f64 / (allowed.max(1)) as f64,
     }
 }
 
@@ -946,6 +959,29 @@ fn is_alive(session: &zenoh::Session, keys: &Keys, shared: &Shared, actor: u32) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The ε columns: allowed over every transition of the update, taken over the allowed
+    /// ones, both summed over the actors' batches; 0 taken where none was allowed.
+    #[test]
+    fn the_metrics_row_counts_eps_over_the_batches() {
+        let batch = |allowed: [bool; 4], took: [bool; 4]| TrajectoryBatch {
+            eps_allowed: allowed.to_vec(),
+            took_eps: took.to_vec(),
+            ..TrajectoryBatch::default()
+        };
+        let row = |batches: &[TrajectoryBatch]| {
+            let stats = crate::ppo::UpdateStats::default();
+            metrics_row(1, 8, 8, 1.0, Duration::from_secs(1), batches, &stats)
+        };
+        let (t, f) = (true, false);
+        let r = row(&[
+            batch([t, t, f, f], [t, f, f, f]),
+            batch([t, f, f, f], [t, f, f, f]),
+        ]);
+        assert_eq!((r.eps_allowed, r.eps_taken), (3.0 / 8.0, 2.0 / 3.0));
+        let r = row(&[batch([f; 4], [f; 4])]);
+        assert_eq!((r.eps_allowed, r.eps_taken), (0.0, 0.0));
+    }
 
     /// The oldest version each pacing takes, against its definition: synchronous only the
     /// current; pipelined the previous, but never one before the restart; asynchronous
