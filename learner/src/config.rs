@@ -412,6 +412,30 @@ mod tests {
             c.sizes = xyz_stable.sizes.clone();
             assert_eq!(c, xyz_stable, "{name}");
         }
+        // RGBZoneEnv's ramp config is its stable config with the linear mean and the paper's
+        // curriculum, two shorter-stay stages inserted before the fifth.
+        let mut ramp = read("rgb_zone-cpu-ramp.toml");
+        assert_eq!(ramp.mean_head, MeanHead::Linear);
+        let rgb: EnvKind = "rgb_zone".parse().unwrap();
+        let mut curriculum = ramp.curriculum(rgb).unwrap();
+        let inserted: Vec<actor::curriculum::Stage> = curriculum.stages.drain(4..6).collect();
+        assert_eq!(curriculum, actor::CurriculumConfig::paper(rgb));
+        for (stage, stay) in inserted.iter().zip([5, 15]) {
+            let mut s = stage.clone();
+            let actor::curriculum::TaskShape::ReachStay(r) = &mut s.tasks[1].shape else {
+                panic!("the inserted stages' second task is a reach-stay");
+            };
+            assert_eq!(r.stay, stay);
+            r.stay = 30;
+            s.kappa = Some(0.95);
+            assert_eq!(
+                s, curriculum.stages[4],
+                "the paper's fifth stage but for stay and κ"
+            );
+        }
+        ramp.mean_head = MeanHead::Tanh;
+        ramp.curriculum = None;
+        assert_eq!(ramp, read("rgb_zone-cpu-stable.toml"));
         // FalloutWorld's coordinates config is its CPU profile with the changes its header names.
         let mut coords = read("fallout-cpu-coords.toml");
         let small = read("fallout-cpu-small.toml");
