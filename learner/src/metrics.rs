@@ -39,10 +39,11 @@ pub struct Row {
     /// The same two on the unseen propositions (`--eval-unseen`).
     pub eval_success_unseen: Option<f64>,
     pub eval_length_unseen: Option<f64>,
-    /// Fraction of the update's transitions on which the ε-action was allowed.
-    pub eps_allowed: f64,
-    /// Fraction of those on which the policy took it (0 where none was allowed).
-    pub eps_taken: f64,
+    /// Fraction of the update's transitions on which the ε-action was allowed (`None` in
+    /// rows from before the column).
+    pub eps_allowed: Option<f64>,
+    /// Fraction of those on which the policy took it (`None` where none was allowed).
+    pub eps_taken: Option<f64>,
 }
 
 impl Row {
@@ -50,7 +51,7 @@ impl Row {
 
     fn csv(&self) -> String {
         format!(
-            "{},{},{:.3},{:.1},{},{:.4},{:.4},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{},{},{:.5},{:.5}",
+            "{},{},{:.3},{:.1},{},{:.4},{:.4},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{},{},{},{}",
             self.update,
             self.step,
             self.seconds,
@@ -71,8 +72,8 @@ impl Row {
             opt(self.eval_length, 2),
             opt(self.eval_success_unseen, 4),
             opt(self.eval_length_unseen, 2),
-            self.eps_allowed,
-            self.eps_taken,
+            opt(self.eps_allowed, 5),
+            opt(self.eps_taken, 5),
         )
     }
 
@@ -90,14 +91,14 @@ impl Row {
             ("loss/clip_fraction", self.clip_fraction as f32),
             ("loss/grad_norm", self.grad_norm as f32),
             ("loss/explained_variance", self.explained_variance as f32),
-            ("train/eps_allowed", self.eps_allowed as f32),
-            ("train/eps_taken", self.eps_taken as f32),
         ];
         let evals = [
             ("eval/reach_avoid_success", self.eval_success),
             ("eval/reach_avoid_length", self.eval_length),
             ("eval/reach_avoid_success_unseen", self.eval_success_unseen),
             ("eval/reach_avoid_length_unseen", self.eval_length_unseen),
+            ("train/eps_allowed", self.eps_allowed),
+            ("train/eps_taken", self.eps_taken),
         ];
         for (name, v) in evals {
             if let Some(v) = v {
@@ -140,8 +141,8 @@ impl Row {
                 eval_success_unseen: f.get(18).and_then(|v| v.parse().ok()),
                 eval_length_unseen: f.get(19).and_then(|v| v.parse().ok()),
                 // And before these, 20.
-                eps_allowed: f.get(20).and_then(|v| v.parse().ok()).unwrap_or(0.0),
-                eps_taken: f.get(21).and_then(|v| v.parse().ok()).unwrap_or(0.0),
+                eps_allowed: f.get(20).and_then(|v| v.parse().ok()),
+                eps_taken: f.get(21).and_then(|v| v.parse().ok()),
             });
         }
         Ok(rows)
@@ -622,8 +623,8 @@ mod tests {
             eval_length: Some(123.25),
             eval_success_unseen: Some(0.375),
             eval_length_unseen: Some(200.5),
-            eps_allowed: 0.125,
-            eps_taken: 0.5,
+            eps_allowed: Some(0.125),
+            eps_taken: Some(0.5),
             ..Row::default()
         };
         {
@@ -641,6 +642,7 @@ mod tests {
         assert_eq!(old[0].eval_success, Some(0.75));
         assert_eq!(old[0].eval_length, None);
         assert_eq!(old[0].eval_success_unseen, None);
+        assert_eq!((old[0].eps_allowed, old[0].eps_taken), (None, None));
         let at = Some(ResumePoint {
             update: 3,
             step: 300,
@@ -651,6 +653,21 @@ mod tests {
         assert_eq!(log.history[0].eval_success, Some(0.5));
         plot(&log.history, "test", &dir.join("curves.png")).unwrap();
         assert!(std::fs::metadata(dir.join("curves.png")).unwrap().len() > 1000);
+        // Figures a row does not have stay empty, not 0.
+        let bare_dir = dir.join("bare");
+        std::fs::create_dir_all(&bare_dir).unwrap();
+        let bare = Row {
+            update: 4,
+            ..Row::default()
+        };
+        MetricsLog::open(&bare_dir, None)
+            .unwrap()
+            .push(bare.clone())
+            .unwrap();
+        assert_eq!(
+            Row::read_csv(&bare_dir.join("metrics.csv")).unwrap(),
+            vec![bare]
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -840,8 +840,8 @@ fn metrics_row(
         eval_length: mean(&|e| Some(e.length)),
         eval_success_unseen: mean(&|e| e.unseen_success),
         eval_length_unseen: mean(&|e| e.unseen_length),
-        eps_allowed: allowed as f64 / (transitions.max(1)) as f64,
-        eps_taken: taken as f64 / (allowed.max(1)) as f64,
+        eps_allowed: Some(allowed as f64 / transitions.max(1) as f64),
+        eps_taken: (allowed > 0).then(|| taken as f64 / allowed as f64),
     }
 }
 
@@ -961,7 +961,7 @@ mod tests {
     use super::*;
 
     /// The ε columns: allowed over every transition of the update, taken over the allowed
-    /// ones, both summed over the actors' batches; 0 taken where none was allowed.
+    /// ones, both summed over the actors' batches; taken is empty where none was allowed.
     #[test]
     fn the_metrics_row_counts_eps_over_the_batches() {
         let batch = |allowed: [bool; 4], took: [bool; 4]| TrajectoryBatch {
@@ -978,9 +978,12 @@ mod tests {
             batch([t, t, f, f], [t, f, f, f]),
             batch([t, f, f, f], [t, f, f, f]),
         ]);
-        assert_eq!((r.eps_allowed, r.eps_taken), (3.0 / 8.0, 2.0 / 3.0));
+        assert_eq!(
+            (r.eps_allowed, r.eps_taken),
+            (Some(3.0 / 8.0), Some(2.0 / 3.0))
+        );
         let r = row(&[batch([f; 4], [f; 4])]);
-        assert_eq!((r.eps_allowed, r.eps_taken), (0.0, 0.0));
+        assert_eq!((r.eps_allowed, r.eps_taken), (Some(0.0), None));
     }
 
     /// The oldest version each pacing takes, against its definition: synchronous only the
