@@ -592,3 +592,46 @@ fn a_spec_is_a_curriculum_on_the_environments_that_sample_its_shapes() {
         Err(ConfigError::NoStages(EnvKind::Xyz))
     ));
 }
+
+/// `TaskShape::applies_to` is exactly where the sampler draws a shape itself: elsewhere it
+/// falls back to a one-step reach without repetition, which a three-step reach-avoid or a
+/// five-step stay never is.
+#[test]
+fn applies_to_is_where_the_sampler_draws_the_shape() {
+    let shapes = [
+        TaskShape::ReachAvoid(ReachAvoidShape {
+            n: Span::one(3),
+            reach: Span::one(1),
+            avoid: Span::one(0),
+            reach_conj: Span::one(0),
+            avoid_conj: Span::one(0),
+            p_rad: 0.0,
+            scaffold: false,
+        }),
+        TaskShape::ReachStay(actor::curriculum::ReachStayShape {
+            stay: 5,
+            avoid: Span::one(1),
+        }),
+        TaskShape::RadStay(actor::curriculum::RadStayShape { stay: 5 }),
+    ];
+    for kind in EnvKind::ALL {
+        let mut env = AnyEnv::by_kind(kind);
+        let mut rng = EnvRng::seed_from_u64(11 + kind as u64);
+        for shape in &shapes {
+            for _ in 0..20 {
+                env.reset(&mut rng, &[]);
+                let Some(spec) = actor::curriculum::sampler::sample(shape, &mut env, &mut rng)
+                else {
+                    continue; // a Fallout map that admits none, redrawn 100 times
+                };
+                let fallback = spec.repeat_last == 0 && spec.sequence.len() == 1;
+                assert_eq!(
+                    !fallback,
+                    shape.applies_to(kind),
+                    "{} on {kind}: {spec:?}",
+                    shape.name()
+                );
+            }
+        }
+    }
+}

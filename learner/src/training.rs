@@ -166,6 +166,8 @@ pub fn run_learner(
     net.grid_window = c.grid_window;
     net.check_fits(net.obs, net.action, &net.predicates)
         .map_err(|e| LearnerError::Config(format!("{}: {e}", opts.run.env)))?;
+    // The actors' curriculum: batches and checkpointed states are checked against it.
+    let curriculum = c.curriculum(opts.run.env).map_err(LearnerError::Config)?;
     let mut ppo = Ppo::new(c.ppo.clone(), net.clone(), opts.run.seed);
     let Start {
         mut update,
@@ -173,7 +175,7 @@ pub fn run_learner(
         elapsed,
         mut curricula,
         reseed,
-    } = restore(opts, &mut ppo)?;
+    } = restore(opts, &curriculum, &mut ppo)?;
     let first_update = update;
     write_run_files(opts, &net)?;
     let resume_at = opts.run.resume.then_some(ResumePoint { update, step });
@@ -181,7 +183,7 @@ pub fn run_learner(
         .map_err(LearnerError::io("opening the metrics in", &opts.run.out))?;
     let mut stats = StatsFile::open(opts, update, step, ppo.version);
     let endpoints = declare_endpoints(session, keys)?;
-    let intake = Intake::new(session, keys, opts, &net, &endpoints);
+    let intake = Intake::new(session, keys, opts, &net, &endpoints, curriculum);
 
     let total = c.ppo.total_steps;
     let bar = progress_bar(opts.run.progress, total, step);
@@ -346,7 +348,11 @@ fn reseed_from(update: u64, curricula: &BTreeMap<u32, CurriculumState>) -> Resee
 
 /// With `--resume`, loads the checkpoint's weights, optimizer state, RNG, counters and
 /// curricula into `ppo`; otherwise a fresh start. Actors restart their episodes either way.
-fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, LearnerError> {
+fn restore(
+    opts: &LearnerOptions,
+    curriculum: &CurriculumConfig,
+    ppo: &mut Ppo,
+) -> Result<Start, LearnerError> {
     if !opts.run.resume {
         return Ok(Start {
             update: 0,
@@ -382,7 +388,7 @@ fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, LearnerError> 
     ppo.load_optimizer_state(&ck.optimizer)
         .map_err(LearnerError::Checkpoint)?;
     ppo.set_rng(ck.state.ppo_rng.clone());
-    let curricula = checked_curricula(ck.state.curricula, opts.run.env);
+    let curricula = checked_curricula(ck.state.curricula, curriculum);
     let update = ck.state.update;
     tracing::info!(update, version = ppo.version, "resuming from checkpoint");
     Ok(Start {
@@ -394,13 +400,12 @@ fn restore(opts: &LearnerOptions, ppo: &mut Ppo) -> Result<Start, LearnerError> 
     })
 }
 
-/// A checkpoint's curriculum states that fit `env`'s curriculum; each one that does not is
+/// A checkpoint's curriculum states that fit the run's curriculum; each one that does not is
 /// logged and dropped alone, so its actor starts its curriculum afresh and the others resume.
 fn checked_curricula(
     states: BTreeMap<u32, CurriculumState>,
-    env: actor::EnvKind,
+    config: &CurriculumConfig,
 ) -> BTreeMap<u32, CurriculumState> {
-    let config = CurriculumConfig::paper(env);
     states
         .into_iter()
         .filter(
@@ -593,9 +598,9 @@ impl<'a> Intake<'a> {
         opts: &'a LearnerOptions,
         net: &policy::NetConfig,
         endpoints: &'a Endpoints,
+        curriculum: CurriculumConfig,
     ) -> Intake<'a> {
         let c = &opts.run.config;
-        let curriculum = CurriculumConfig::paper(opts.run.env);
         let limits = BatchLimits {
             obs_len: net.obs.len(),
             action: net.action,
@@ -1020,7 +1025,7 @@ mod tests {
         let mut bad = good.clone();
         bad.stage = 99;
         let states = BTreeMap::from([(0, bad), (1, good.clone()), (2, good.clone())]);
-        let kept = checked_curricula(states, env);
+        let kept = checked_curricula(states, &CurriculumConfig::paper(env));
         assert_eq!(kept, BTreeMap::from([(1, good.clone()), (2, good)]));
     }
 }
