@@ -12,6 +12,7 @@
 //! - [`probe`]: goal-conditioning probes on FalloutWorld;
 //! - [`metrics`]: CSV, TensorBoard events and learning-curve PNGs;
 //! - [`report`]: several seeds and methods as the paper's tables and shaded curves;
+//! - [`props_report`]: the number-of-training-propositions ablation (RGB n³ grids);
 //! - [`checkpoint`]: exact resumption;
 //! - [`stats`]: `learner-stats.json`, refusals per sender.
 //!
@@ -33,6 +34,7 @@ pub mod eval;
 pub mod metrics;
 pub mod ppo;
 pub mod probe;
+pub mod props_report;
 pub mod report;
 pub mod setup;
 pub mod signals;

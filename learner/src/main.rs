@@ -4,6 +4,7 @@
 //! learner train --env xyz --method plato --steps N --seed S --out runs/NAME [--train-config F] [--resume]
 //! learner eval --run runs/NAME --specs reach_avoid|finite|infinite --episodes 512 [--unseen] [--render] [--out DIR]
 //! learner report --run runs/NAME-s1 --run runs/NAME-s2 --specs finite [--out DIR]
+//! learner report-props --group 'PlatoLTL=runs/n2,runs/n3' --budget 2000000 [--out DIR]
 //! ```
 
 use std::path::PathBuf;
@@ -280,6 +281,24 @@ enum Command {
         #[arg(long, value_enum, default_value_t = report::Band::Ci95)]
         band: report::Band,
     },
+    /// The number-of-training-propositions ablation: each group's RGBZoneEnv runs on n × n × n
+    /// colour grids (`train --rgb-grid n`), their reach-avoid success and episode length against
+    /// n³ after each budget, from the in-training evaluations in metrics.csv.
+    ReportProps {
+        /// `LABEL=DIR[,DIR…][@unseen]`, one run (or several seeds) per grid, e.g.
+        /// 'PlatoLTL=runs/n2,runs/n3,runs/n4' (repeatable).
+        #[arg(long = "group", value_name = "SPEC", required = true)]
+        groups: Vec<String>,
+        /// Environment steps after which to report (repeatable), e.g. 2000000.
+        #[arg(long = "budget", value_name = "STEPS", required = true)]
+        budgets: Vec<u64>,
+        /// Average the last this many evaluations at or before each budget.
+        #[arg(long, default_value_t = 3)]
+        window: usize,
+        /// Write props.md, props.json and props.png here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn run(cli: Cli) -> Result<(), String> {
@@ -357,8 +376,8 @@ fn run(cli: Cli) -> Result<(), String> {
                     .map_err(|e| format!("reading {}: {e}", run.join("net.json").display()))?,
             )
             .map_err(|e| e.to_string())?;
-            let env = env_of(&run)?;
-            let rgb_grid = rgb_grid_of(&run)?;
+            let env = learner::eval::run_env(&run)?;
+            let rgb_grid = learner::eval::run_rgb_grid(&run)?;
             let weights_arg = weights;
             let weights = checkpoint::select_weights(&run, &weights_arg)?;
             let mut policy = load_policy(&net, &weights)?;
@@ -418,9 +437,10 @@ fn run(cli: Cli) -> Result<(), String> {
                     .map_err(|e| format!("reading {}: {e}", run.join("net.json").display()))?,
             )
             .map_err(|e| format!("{}: {e}", run.join("net.json").display()))?;
-            let env = env_of(&run)?;
+            let env = learner::eval::run_env(&run)?;
             let policy = load_policy(&net, &checkpoint::select_weights(&run, &weights)?)?;
-            let rep = learner::analysis::embedding_pca(&policy, env, rgb_grid_of(&run)?)?;
+            let rep =
+                learner::analysis::embedding_pca(&policy, env, learner::eval::run_rgb_grid(&run)?)?;
             if let Some(dir) = pca.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir)
                     .map_err(|e| format!("creating {}: {e}", dir.display()))?;
@@ -495,33 +515,36 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::ReportProps {
+            groups,
+            budgets,
+            window,
+            out,
+        } => {
+            let groups = groups
+                .iter()
+                .map(|g| Group::parse(g))
+                .collect::<Result<Vec<_>, _>>()?;
+            let rep = learner::props_report::build(&groups, &budgets, window)?;
+            let md = learner::props_report::markdown(&rep);
+            print!("{md}");
+            if let Some(dir) = out {
+                std::fs::create_dir_all(&dir)
+                    .map_err(|e| format!("creating {}: {e}", dir.display()))?;
+                let write = |name: &str, bytes: &[u8]| {
+                    let p = dir.join(name);
+                    std::fs::write(&p, bytes).map_err(|e| format!("writing {}: {e}", p.display()))
+                };
+                write("props.md", md.as_bytes())?;
+                let json = serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?;
+                write("props.json", json.as_bytes())?;
+                let path = dir.join("props.png");
+                learner::props_report::plot(&rep, &path)?;
+                println!("\nwrote {}", path.display());
+            }
+            Ok(())
+        }
     }
-}
-
-/// The RGB ablation grid a run trained on, from its `run.json` (absent: the paper's sets).
-fn rgb_grid_of(run: &std::path::Path) -> Result<Option<usize>, String> {
-    let path = run.join("run.json");
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| format!("reading {}: {e}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
-    match &v["rgb_grid"] {
-        serde_json::Value::Null => Ok(None),
-        g => g
-            .as_u64()
-            .map(|n| Some(n as usize))
-            .ok_or_else(|| format!("{}: rgb_grid {g} is not a grid side", path.display())),
-    }
-}
-
-/// The environment a run trained on, from its `run.json`.
-fn env_of(run: &std::path::Path) -> Result<EnvKind, String> {
-    let text = std::fs::read_to_string(run.join("run.json"))
-        .map_err(|e| format!("reading {}: {e}", run.join("run.json").display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
-    v["env"]
-        .as_str()
-        .and_then(|s| s.parse::<EnvKind>().ok())
-        .ok_or_else(|| format!("{} names no environment", run.join("run.json").display()))
 }
 
 fn main() -> ExitCode {

@@ -430,7 +430,8 @@ pub fn build(groups: &[Group], kind: &str) -> Result<Report, String> {
     })
 }
 
-fn cell(s: Option<&Stat>, scale: f64, digits: usize) -> String {
+/// A statistic as `mean ± std` (`mean` alone for one run, `—` for none), times `scale`.
+pub(crate) fn cell(s: Option<&Stat>, scale: f64, digits: usize) -> String {
     match s {
         None => "—".into(),
         Some(s) => match s.std {
@@ -519,7 +520,7 @@ pub fn markdown(report: &Report) -> String {
 }
 
 /// Distinct line colours (Tableau's ten).
-const COLORS: [(u8, u8, u8); 10] = [
+pub(crate) const COLORS: [(u8, u8, u8); 10] = [
     (31, 119, 180),
     (255, 127, 14),
     (44, 160, 44),
