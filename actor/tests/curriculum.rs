@@ -14,15 +14,7 @@ use proto::{BoolFormula, Proposition};
 use rand::SeedableRng;
 
 fn simple(kappas: &[Option<f64>], window: usize, fallback: Option<Fallback>) -> CurriculumConfig {
-    let shape = TaskShape::ReachAvoid(ReachAvoidShape {
-        n: Span::one(1),
-        reach: Span::one(1),
-        avoid: Span::one(0),
-        reach_conj: Span::one(0),
-        avoid_conj: Span::one(0),
-        p_rad: 0.0,
-        scaffold: false,
-    });
+    let shape = TaskShape::ReachAvoid(ReachAvoidShape::plain(1, 1, 0));
     CurriculumConfig {
         env: EnvKind::Xyz,
         window,
@@ -599,15 +591,7 @@ fn a_spec_is_a_curriculum_on_the_environments_that_sample_its_shapes() {
 #[test]
 fn applies_to_is_where_the_sampler_draws_the_shape() {
     let shapes = [
-        TaskShape::ReachAvoid(ReachAvoidShape {
-            n: Span::one(3),
-            reach: Span::one(1),
-            avoid: Span::one(0),
-            reach_conj: Span::one(0),
-            avoid_conj: Span::one(0),
-            p_rad: 0.0,
-            scaffold: false,
-        }),
+        TaskShape::ReachAvoid(ReachAvoidShape::plain(3, 1, 0)),
         TaskShape::ReachStay(actor::curriculum::ReachStayShape {
             stay: 5,
             avoid: Span::one(1),

@@ -493,15 +493,8 @@ fn run(cli: Cli) -> Result<(), String> {
             let md = report::markdown(&rep);
             print!("{md}");
             if let Some(dir) = out {
-                std::fs::create_dir_all(&dir)
-                    .map_err(|e| format!("creating {}: {e}", dir.display()))?;
-                let write = |name: &str, bytes: &[u8]| {
-                    let p = dir.join(name);
-                    std::fs::write(&p, bytes).map_err(|e| format!("writing {}: {e}", p.display()))
-                };
-                write("report.md", md.as_bytes())?;
                 let json = serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?;
-                write("report.json", json.as_bytes())?;
+                write_files(&dir, &[("report.md", &md), ("report.json", &json)])?;
                 if !rep.curves.is_empty() {
                     let path = dir.join("curves.png");
                     report::plot_curves(
@@ -529,15 +522,8 @@ fn run(cli: Cli) -> Result<(), String> {
             let md = learner::props_report::markdown(&rep);
             print!("{md}");
             if let Some(dir) = out {
-                std::fs::create_dir_all(&dir)
-                    .map_err(|e| format!("creating {}: {e}", dir.display()))?;
-                let write = |name: &str, bytes: &[u8]| {
-                    let p = dir.join(name);
-                    std::fs::write(&p, bytes).map_err(|e| format!("writing {}: {e}", p.display()))
-                };
-                write("props.md", md.as_bytes())?;
                 let json = serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?;
-                write("props.json", json.as_bytes())?;
+                write_files(&dir, &[("props.md", &md), ("props.json", &json)])?;
                 let path = dir.join("props.png");
                 learner::props_report::plot(&rep, &path)?;
                 println!("\nwrote {}", path.display());
@@ -545,6 +531,16 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+/// Writes a report's text files into `dir`, creating it.
+fn write_files(dir: &std::path::Path, files: &[(&str, &str)]) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
+    for (name, text) in files {
+        let p = dir.join(name);
+        std::fs::write(&p, text).map_err(|e| format!("writing {}: {e}", p.display()))?;
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {

@@ -116,6 +116,22 @@ pub struct ReachAvoidShape {
     pub scaffold: bool,
 }
 
+impl ReachAvoidShape {
+    /// `n` steps of `reach` instances in β⁺ and `avoid` in β⁻, fixed counts, no conjunctions,
+    /// radiation or scaffold.
+    pub fn plain(n: u32, reach: u32, avoid: u32) -> ReachAvoidShape {
+        ReachAvoidShape {
+            n: Span::one(n),
+            reach: Span::one(reach),
+            avoid: Span::one(avoid),
+            reach_conj: Span::one(0),
+            avoid_conj: Span::one(0),
+            p_rad: 0.0,
+            scaffold: false,
+        }
+    }
+}
+
 /// A reach-stay task shape: `((ε, β⁻), (p, ¬p))`, the last step held `stay` steps.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ReachStayShape {
@@ -321,15 +337,7 @@ impl CurriculumConfig {
                     kappa: None,
                     tasks: vec![StageTask {
                         p: 1.0,
-                        shape: TaskShape::ReachAvoid(ReachAvoidShape {
-                            n: Span::one(1),
-                            reach: Span::one(1),
-                            avoid: Span::one(0),
-                            reach_conj: Span::one(0),
-                            avoid_conj: Span::one(0),
-                            p_rad: 0.0,
-                            scaffold: false,
-                        }),
+                        shape: TaskShape::ReachAvoid(ReachAvoidShape::plain(1, 1, 0)),
                     }],
                 }],
             })

@@ -53,16 +53,11 @@ pub fn sample(shape: &TaskShape, env: &mut AnyEnv, rng: &mut EnvRng) -> Option<S
                     )
                 },
             );
-            let one = ReachAvoidShape {
-                n: super::Span::one(1),
-                reach: super::Span::one(1),
-                avoid: super::Span::one(0),
-                reach_conj: super::Span::one(0),
-                avoid_conj: super::Span::one(0),
-                p_rad: 0.0,
-                scaffold: false,
-            };
-            sample(&TaskShape::ReachAvoid(one), env, rng)
+            sample(
+                &TaskShape::ReachAvoid(ReachAvoidShape::plain(1, 1, 0)),
+                env,
+                rng,
+            )
         }
     }
 }
