@@ -8,7 +8,8 @@
 //! same formulae and prints the ratios; Spot is never needed to build or test.
 //! `RANDOM_SEED` picks another set; `RANDOM_CSV=FILE` writes one row per formula;
 //! `RANDOM_UNSIMPLIFIED=1` translates without the formula and state rewrites and
-//! `RANDOM_UNREDUCED=1` without the language-equivalence merges after the bisimulation, for
+//! `RANDOM_UNREDUCED=1` without the language-equivalence merges after the bisimulation and
+//! `RANDOM_NO_WEAK=1` with obligation formulae built by the general construction, for
 //! comparison.
 
 use std::io::Write;
@@ -63,6 +64,7 @@ fn main() {
         let options = Options {
             unsimplified: std::env::var_os("RANDOM_UNSIMPLIFIED").is_some(),
             unreduced: std::env::var_os("RANDOM_UNREDUCED").is_some(),
+            no_weak: std::env::var_os("RANDOM_NO_WEAK").is_some(),
             ..Options::default()
         };
         let states = match translate_ltl(f, text, &options) {

@@ -36,6 +36,9 @@ pub struct Options {
     /// Stop at the bisimulation quotient, without the language-equivalence merges of
     /// [`crate::reduce`] (for comparison; the default reduces).
     pub unreduced: bool,
+    /// Translate obligation formulae by the general construction too, not as deterministic
+    /// weak automata (for comparison; the default builds them weak).
+    pub no_weak: bool,
 }
 
 impl Options {
@@ -309,25 +312,58 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
         }
         let mut tr = Translator::new(arena, options.limits);
         tr.simplify_states = !options.unsimplified;
+        tr.weak = !options.no_weak;
         tr.bdd.set_meter(options.meter.clone());
         let care = care_set(&mut tr.bdd, &tr.arena.atoms, &options.constraints)
             .map_err(Error::Constraint)?;
         tr.care = care;
         let raw = tr.build(phi)?;
-        Ok(finish(&mut tr, raw, text, options))
+        let mut reduced = reduce_raw(&mut tr, &raw, options);
+        let mut raw = raw;
+        if !options.no_weak
+            && let Some(weak) = tr.weak_portfolio(phi, &raw)?
+        {
+            // The portfolio keeps the smaller automaton (the weak one on a tie: no ε).
+            let weak_reduced = reduce_raw(&mut tr, &weak, options);
+            if weak_reduced.blocks.count <= reduced.blocks.count {
+                (raw, reduced) = (weak, weak_reduced);
+            }
+        }
+        Ok(finish(&mut tr, raw, reduced, text, options))
     })
     .map_err(Error::Budget)?
 }
 
-/// Dead-state removal, sink, bisimulation quotient, numbering and labelling: the passes below,
-/// in order.
-fn finish(tr: &mut Translator, raw: Raw, text: &str, options: &Options) -> Ldba {
-    let live = live_states(&raw);
-    let mut graph = live_graph(tr, &raw, &live);
+/// The raw automaton's live part and its quotient: passes 1–3b below.
+struct Reduced {
+    live: Vec<bool>,
+    graph: LiveGraph,
+    blocks: Blocks,
+}
+
+/// Dead-state removal, sink, bisimulation quotient and language merges: the passes below, in
+/// order.
+fn reduce_raw(tr: &mut Translator, raw: &Raw, options: &Options) -> Reduced {
+    let live = live_states(raw);
+    let mut graph = live_graph(tr, raw, &live);
     let mut blocks = bisimulation_blocks(tr, &graph);
     if !options.unreduced {
         blocks = language_quotient(tr, &mut graph, &blocks);
     }
+    Reduced {
+        live,
+        graph,
+        blocks,
+    }
+}
+
+/// Numbering and labelling of the reduced automaton: passes 4–5 below.
+fn finish(tr: &mut Translator, raw: Raw, reduced: Reduced, text: &str, options: &Options) -> Ldba {
+    let Reduced {
+        live,
+        graph,
+        blocks,
+    } = reduced;
     let numbering = number_blocks(&raw, &live, &graph, &blocks);
     let (mut states, formulas) = explicit_states(tr, &raw, &graph, &blocks, &numbering);
     let (comps, accepting_comps) = mark_sccs(&mut states);

@@ -52,6 +52,9 @@ pub struct Info {
     pub cosafety: bool,
     /// No `F G U W R M`: only `X` and Boolean operators (both safety and co-safety).
     pub finite: bool,
+    /// Safety and co-safety formulae under `∧ ∨ X`: a syntactic obligation formula (Manna and
+    /// Pnueli's obligation class), whose language a deterministic weak automaton accepts.
+    pub obligation: bool,
     pub height: u32,
 }
 
@@ -158,10 +161,15 @@ impl Arena {
             }
             _ => {}
         }
+        let obligation = safety
+            || cosafety
+            || (matches!(n, Node::And(_) | Node::Or(_) | Node::X(_))
+                && kids.iter().all(|&k| self.info[k.index()].obligation));
         Info {
             safety,
             cosafety,
             finite,
+            obligation,
             height,
         }
     }

@@ -1,7 +1,7 @@
 //! `automaton-service`: LTL → LDBA → reach-avoid sequences, on the command line.
 //!
 //! ```text
-//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] [--unreduced] 'FORMULA'
+//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] [--unreduced] [--no-weak] 'FORMULA'
 //! automaton-service sequences 'FORMULA' [--state N] [--exclusive]
 //! automaton-service serve [--connect E] [--listen E] [--config F] [--prefix P] [--workers N]
 //!     [--max-memory 1GB] [--request-time 2s] [--request-memory M] [--cache N] [--cache-memory M]
@@ -154,6 +154,10 @@ struct Common {
     /// pruning after it (to compare sizes).
     #[arg(long)]
     unreduced: bool,
+    /// Translate obligation formulae (Boolean combinations of safety and co-safety) by the
+    /// general construction, with G-set guesses, instead of as deterministic weak automata.
+    #[arg(long)]
+    no_weak: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -168,6 +172,7 @@ impl Common {
         let mut options = Options {
             unsimplified: self.unsimplified,
             unreduced: self.unreduced,
+            no_weak: self.no_weak,
             ..Options::default()
         };
         if self.exclusive {

@@ -144,10 +144,10 @@ fn deterministic_region(q: &Quotient) -> Vec<bool> {
 }
 
 /// A small deterministic generator (SplitMix64): signatures must not depend on a global seed.
-struct SplitMix(u64);
+pub(crate) struct SplitMix(pub u64);
 
 impl SplitMix {
-    fn next(&mut self) -> u64 {
+    pub fn next(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -155,16 +155,22 @@ impl SplitMix {
         z ^ (z >> 31)
     }
 
-    fn below(&mut self, n: usize) -> usize {
+    pub fn below(&mut self, n: usize) -> usize {
         (self.next() % n as u64) as usize
     }
 }
 
 /// A random letter of the alphabet: a random walk down the alphabet's BDD, free atoms random.
 fn random_letter(tr: &Translator, rng: &mut SplitMix) -> Vec<bool> {
+    random_letter_in(tr, tr.care, rng)
+}
+
+/// A random letter of `set` (a non-empty set of letters over the atoms): a random walk down its
+/// BDD, free atoms random.
+pub(crate) fn random_letter_in(tr: &Translator, set: Node, rng: &mut SplitMix) -> Vec<bool> {
     let n = tr.n_atoms as usize;
     let mut letter: Vec<bool> = (0..n).map(|_| rng.next() & 1 == 1).collect();
-    let mut f = tr.care;
+    let mut f = set;
     while !tr.bdd.is_terminal(f) {
         let Some(v) = tr.bdd.top(f) else { break };
         let (lo, hi) = (tr.bdd.low(f), tr.bdd.high(f));

@@ -183,12 +183,16 @@ proptest! {
     }
 }
 
-/// The CLI's `--unsimplified` translates the formula as written: here 29 states where the
-/// rewrites give 14 (a formula of the random-formula bench).
+/// The CLI's `--unsimplified` translates the formula as written: here, by the general
+/// construction (`--no-weak`; the weak one gives 8 states either way), 20 states where the
+/// rewrites give 8 (a formula of the random-formula bench).
 #[test]
 fn the_cli_translates_unsimplified_on_request() {
     let states = |extra: &[&str]| common::cli_states("G (b | a) W X c M d xor !F a & G b", extra);
-    let (simplified, unsimplified) = (states(&[]), states(&["--unsimplified"]));
+    let (simplified, unsimplified) = (
+        states(&["--no-weak"]),
+        states(&["--unsimplified", "--no-weak"]),
+    );
     assert!(
         simplified < unsimplified,
         "{simplified} states simplified, {unsimplified} unsimplified"

@@ -18,7 +18,9 @@
 //! - A **portfolio** bypasses the guess where no nondeterminism is needed: safety and co-safety
 //!   formulae are their initial component, and conjunctions of safety, co-safety and
 //!   G(co-safety) formulae (which covers ∧ GF and G(a → F b)) start directly in the
-//!   accepting component ([`Translator::direct_start`]).
+//!   accepting component ([`Translator::direct_start`]); other obligation formulae (Boolean
+//!   combinations of safety and co-safety) are their initial component with each SCC marked
+//!   by one of its cycles, a deterministic weak automaton ([`Translator::build_weak`], [`Translator::weak_portfolio`]).
 //!
 //! The module owns the construction, from an NNF formula to the raw automaton ([`Raw`]) that
 //! [`crate::automaton`] cleans up. Its files follow the construction's parts:
@@ -26,6 +28,7 @@
 //! - `jumps.rs`: G-set guesses, the μ-substitution and the ε-jumps they yield;
 //! - `accepting.rs`: the accepting component's breakpoint states and their successors;
 //! - `portfolio.rs`: direct starts in the accepting component, with no guess;
+//! - `weak.rs`: obligation formulae as deterministic weak automata, with no guess;
 //! - this file: the shared types, the translator's variable table and [`Translator::build`],
 //!   which explores the parts in that order.
 
@@ -33,6 +36,7 @@ mod accepting;
 mod initial;
 mod jumps;
 mod portfolio;
+mod weak;
 
 use std::collections::VecDeque;
 
@@ -136,6 +140,9 @@ pub struct Translator {
     state_memo: FxHashMap<Node, Node>,
     /// Whether af-states are rewritten by [`crate::simplify`] (off for `--unsimplified`).
     pub simplify_states: bool,
+    /// Whether obligation formulae are built as deterministic weak automata (off for
+    /// `--no-weak`).
+    pub weak: bool,
     cof_memo: FxHashMap<Node, Vec<(Node, Node)>>,
     absorbing_memo: FxHashMap<(u32, usize), bool>,
     /// Temporal subformulae that are co-safety and have only co-safety temporal ancestors:
@@ -166,6 +173,7 @@ impl Translator {
             succ_memo: FxHashMap::default(),
             state_memo: FxHashMap::default(),
             simplify_states: true,
+            weak: true,
             cof_memo: FxHashMap::default(),
             absorbing_memo: FxHashMap::default(),
             one_shot: FxHashSet::default(),
@@ -213,6 +221,9 @@ impl Translator {
 
     /// Builds the raw automaton for NNF formula `phi`.
     pub fn build(&mut self, phi: FormulaId) -> Result<Raw, TranslateError> {
+        if self.weak && self.wants_weak(phi) {
+            return self.build_weak(phi);
+        }
         self.compute_one_shot(phi);
         let info = self.arena.info(phi);
         let mut raw = Raw {
