@@ -96,6 +96,38 @@ fn languages_beyond_obligation_are_not_built_weak() {
     }
 }
 
+/// Where the formula is no obligation but some of its af-states are (after `!a` below, only
+/// `F c | G d` is left), those states are marked by SCC and need no ε-jump: fewer states and
+/// jumps than the general construction gives them, and the same language.
+#[test]
+fn obligation_regions_of_other_formulae_need_no_jumps() {
+    let props = common::props(4);
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    for text in [
+        "(a & G F b) | (!a & (F c | G d))",
+        "(a & F G b) | (!a & X (F c | G d))",
+        "X c U (F (c xor d) xor G c) xor X b W c",
+    ] {
+        let f = proto::parse_ltl(text).expect(text);
+        let ldba = translate_ltl(&f, text, &Options::default()).expect(text);
+        let general = translate_ltl(&f, text, &no_weak()).expect(text);
+        assert!(
+            ldba.num_live_states() < general.num_live_states()
+                && ldba.num_epsilon() < general.num_epsilon(),
+            "{text}: {} states and {} jumps, {} and {} without",
+            ldba.num_live_states(),
+            ldba.num_epsilon(),
+            general.num_live_states(),
+            general.num_epsilon()
+        );
+        for _ in 0..4 * WORDS {
+            let w = random_lasso(&mut rng);
+            let want = holds(&f, &props, &w);
+            assert_eq!(accepts(&ldba, &props, &w), want, "{text} on {w:?}");
+        }
+    }
+}
+
 /// Formulae of the given temporal operators over `a b c`, for syntactic safety and co-safety.
 fn fragment(ops: &'static str) -> impl Strategy<Value = Ltl> {
     let leaf = prop_oneof![

@@ -267,6 +267,18 @@ impl Translator {
         })
     }
 
+    /// Whether an unfolded state is a syntactic obligation formula: every temporal variable in
+    /// it is one (see [`crate::formula::Info::obligation`]).
+    pub fn is_obligation_state(&self, state: Node) -> bool {
+        self.bdd.meter().tick();
+        self.bdd.support(state).into_iter().all(|v| {
+            v < self.n_atoms
+                || self
+                    .formula_of_var(v)
+                    .is_some_and(|f| self.arena.info(f).obligation)
+        })
+    }
+
     /// Computes the one-shot obligations of `phi` (see [`Translator::one_shot`]).
     pub(super) fn compute_one_shot(&mut self, phi: FormulaId) {
         let mut seen: FxHashSet<(FormulaId, bool)> = FxHashSet::default();

@@ -7,7 +7,9 @@
 //!   eagerly unfolded ([`Translator::unfold`]), stepped by the after-function
 //!   ([`Translator::af_successors`]), and each rewritten through its formula by the
 //!   simplifier ([`Translator::simplified_state`]). It is deterministic. Edges into syntactic safety states are
-//!   accepting, which is how safety and co-safety formulae are accepted without ε.
+//!   accepting, which is how safety and co-safety formulae are accepted without ε; so are the
+//!   edges inside accepting SCCs of its obligation region (states whose formulae are syntactic
+//!   obligations, [`Translator::obligation_region`]), which need no ε either.
 //! - **ε-jumps** guess a set `Y` of ν-subformulae (G, W, R) that hold from now on
 //!   ([`Translator::jumps`]): EKS20 Lemma 5.3 and the asymmetric variant of its Theorem 5.5.
 //!   After the guess the remainder `q[Y]μ` is co-safety and each `ψ ∈ Y` becomes an obligation
@@ -335,11 +337,20 @@ impl Translator {
 
         if !raw.deterministic_by_construction {
             let cyclic = cyclic_states(&raw, &initial_ids);
+            let region = if self.weak {
+                self.obligation_region(&mut raw, &initial_ids)
+            } else {
+                FxHashSet::default()
+            };
             for &i in &initial_ids {
                 let StateKey::Initial(q) = raw.states[i].clone() else {
                     continue;
                 };
-                if !cyclic.contains(&i) || !unblocked.contains(&i) || self.is_safety_state(q) {
+                if !cyclic.contains(&i)
+                    || !unblocked.contains(&i)
+                    || region.contains(&i)
+                    || self.is_safety_state(q)
+                {
                     continue;
                 }
                 for t in self.jumps(q)? {

@@ -14,13 +14,15 @@
 //! candidate is kept only where it is proved exact: random cycles of every SCC must agree first
 //! (a cheap refusal), then the products of the candidate with the general automata of `φ` and
 //! of `¬φ` must show no SCC where a word of each ends ([`Translator::weak_portfolio`]). The
+//! general construction uses the same marking for its obligation region, the af-states whose
+//! formulae are syntactic obligations ([`Translator::obligation_region`]). The weak
 //! candidate's states are a subset of the general construction's, and being ε-free it lies
 //! wholly in [`crate::reduce`]'s deterministic region, where language-equivalent states are
 //! merged exactly.
 
 use std::collections::VecDeque;
 
-use rustc_hash::FxHashMap;
+use rustc_hash::{FxHashMap, FxHashSet};
 
 use super::{EDGE_BYTES, Raw, RawEdge, StateKey, TranslateError, Translator};
 use crate::bdd::{FALSE, Node};
@@ -102,6 +104,54 @@ impl Translator {
             mark_scc(&mut raw, &comp_of, comp, ci, with_phi[ci]);
         }
         Ok(Some(raw))
+    }
+
+    /// The obligation region of the initial component among `ids`: the states whose formulae
+    /// are syntactic obligations, closed under successors. Its SCCs are marked as in
+    /// [`Translator::build_weak`], so those states need no ε-jump: a run that stays in the
+    /// region is accepted exactly when its SCC is, and one that leaves it never returns.
+    pub(super) fn obligation_region(&mut self, raw: &mut Raw, ids: &[usize]) -> FxHashSet<usize> {
+        let mut region: FxHashSet<usize> = ids
+            .iter()
+            .copied()
+            .filter(|&i| match raw.states[i] {
+                StateKey::Initial(q) => self.is_obligation_state(q),
+                StateKey::Accepting(_) => false,
+            })
+            .collect();
+        loop {
+            let leaving: Vec<usize> = region
+                .iter()
+                .copied()
+                .filter(|&i| raw.edges[i].iter().any(|e| !region.contains(&e.to)))
+                .collect();
+            if leaving.is_empty() {
+                break;
+            }
+            for i in leaving {
+                region.remove(&i);
+            }
+        }
+        let members: Vec<usize> = region.iter().copied().collect();
+        let comps = tarjan(&members, |v| {
+            raw.edges[v]
+                .iter()
+                .map(|e| e.to)
+                .filter(|t| region.contains(t))
+                .collect()
+        });
+        let mut comp_of = vec![usize::MAX; raw.states.len()];
+        for (ci, c) in comps.iter().enumerate() {
+            for &v in c {
+                comp_of[v] = ci;
+            }
+        }
+        for (ci, comp) in comps.iter().enumerate() {
+            if self.cycle_verdict(raw, &comp_of, comp[0]) == Some(true) {
+                mark_scc(raw, &comp_of, comp, ci, true);
+            }
+        }
+        region
     }
 
     /// For each SCC of deterministic `weak`, whether some word accepted by `other` has its run
