@@ -108,8 +108,8 @@ impl Translator {
 
     /// The obligation region of the initial component among `ids`: the states whose formulae
     /// are syntactic obligations, closed under successors. Its SCCs are marked as in
-    /// [`Translator::build_weak`], so those states need no ε-jump: a run that stays in the
-    /// region is accepted exactly when its SCC is, and one that leaves it never returns.
+    /// [`Translator::build_weak`], so those states need no ε-jump: a run that enters the
+    /// region stays in it, and is accepted exactly when the SCC it ends in is marked.
     pub(super) fn obligation_region(&mut self, raw: &mut Raw, ids: &[usize]) -> FxHashSet<usize> {
         let mut region: FxHashSet<usize> = ids
             .iter()
