@@ -252,7 +252,8 @@ pub fn markdown(rep: &PropsReport) -> String {
 }
 
 /// Success (top) and episode length (bottom) against the number of training propositions on a
-/// log axis, one column per budget, one line per group (`@unseen` groups dashed).
+/// log axis, one column per budget, one line per group (`@unseen` groups dashed, in the colour
+/// of the group with the same label).
 pub fn plot(rep: &PropsReport, path: &Path) -> Result<(), String> {
     use plotters::prelude::*;
     if rep.lines.iter().all(|l| l.points.is_empty()) {
@@ -327,7 +328,15 @@ pub fn plot(rep: &PropsReport, path: &Path) -> Result<(), String> {
                 .draw()
                 .map_err(|e| e.to_string())?;
         }
-        for (i, l) in rep.lines.iter().enumerate() {
+        // One colour per label, so a method's unseen line is its training line's, dashed.
+        let mut labels: Vec<&str> = Vec::new();
+        for l in &rep.lines {
+            if !labels.contains(&l.label.as_str()) {
+                labels.push(&l.label);
+            }
+        }
+        for l in &rep.lines {
+            let i = labels.iter().position(|&m| m == l.label).unwrap_or(0);
             let (r, g, b) = COLORS[i % COLORS.len()];
             let color = RGBColor(r, g, b);
             let pts: Vec<(f64, f64)> = l
