@@ -253,35 +253,53 @@ pub fn markdown(rep: &PropsReport) -> String {
 
 /// Success (top) and episode length (bottom) against the number of training propositions on a
 /// log axis, one column per budget, one line per group (`@unseen` groups dashed, in the colour
-/// of the group with the same label).
+/// of the group with the same label), and one legend for all panels in a strip below them, so
+/// no legend hides a line.
 pub fn plot(rep: &PropsReport, path: &Path) -> Result<(), String> {
     use plotters::prelude::*;
-    if rep.lines.iter().all(|l| l.points.is_empty()) {
+    // The axes' ranges, in one pass over every point.
+    let (mut min_props, mut max_props, mut max_len) = (usize::MAX, 0usize, 1.0f64);
+    for p in rep.lines.iter().flat_map(|l| &l.points) {
+        min_props = min_props.min(p.propositions);
+        max_props = max_props.max(p.propositions);
+        if let Some(s) = &p.length {
+            max_len = max_len.max(s.mean);
+        }
+    }
+    if max_props == 0 {
         return Err("no points to plot".into());
     }
+    let (min_props, max_props, max_len) = (min_props as f64, max_props as f64, max_len * 1.1);
+    // One colour per label, so a method's unseen line is its training line's, dashed.
+    let mut labels: Vec<&str> = Vec::new();
+    for l in &rep.lines {
+        if !labels.contains(&l.label.as_str()) {
+            labels.push(&l.label);
+        }
+    }
+    let color_of = |l: &PropsLine| {
+        let i = labels.iter().position(|&m| m == l.label).unwrap_or(0);
+        let (r, g, b) = COLORS[i % COLORS.len()];
+        RGBColor(r, g, b)
+    };
     let text = actor::render::fonts_available();
     let cols = rep.budgets.len();
-    let root = BitMapBackend::new(path, (560 * cols as u32, 900)).into_drawing_area();
+    let width = 560 * cols as u32;
+    let per_row = (width as usize / LEGEND_ENTRY_WIDTH).max(1);
+    let legend_rows = if text {
+        rep.lines.len().div_ceil(per_row) as u32
+    } else {
+        0
+    };
+    let legend_height = if legend_rows > 0 {
+        16 + 24 * legend_rows
+    } else {
+        0
+    };
+    let root = BitMapBackend::new(path, (width, 900 + legend_height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let areas = root.split_evenly((2, cols));
-    let max_props = rep
-        .lines
-        .iter()
-        .flat_map(|l| l.points.iter().map(|p| p.propositions))
-        .max()
-        .unwrap_or(8) as f64;
-    let min_props = rep
-        .lines
-        .iter()
-        .flat_map(|l| l.points.iter().map(|p| p.propositions))
-        .min()
-        .unwrap_or(8) as f64;
-    let max_len = rep
-        .lines
-        .iter()
-        .flat_map(|l| l.points.iter().filter_map(|p| p.length.map(|s| s.mean)))
-        .fold(1.0f64, f64::max)
-        * 1.1;
+    let (panels, legend) = root.split_vertically(900);
+    let areas = panels.split_evenly((2, cols));
     for (k, area) in areas.iter().enumerate() {
         let (row, col) = (k / cols, k % cols);
         let budget = rep.budgets[col];
@@ -328,17 +346,8 @@ pub fn plot(rep: &PropsReport, path: &Path) -> Result<(), String> {
                 .draw()
                 .map_err(|e| e.to_string())?;
         }
-        // One colour per label, so a method's unseen line is its training line's, dashed.
-        let mut labels: Vec<&str> = Vec::new();
         for l in &rep.lines {
-            if !labels.contains(&l.label.as_str()) {
-                labels.push(&l.label);
-            }
-        }
-        for l in &rep.lines {
-            let i = labels.iter().position(|&m| m == l.label).unwrap_or(0);
-            let (r, g, b) = COLORS[i % COLORS.len()];
-            let color = RGBColor(r, g, b);
+            let color = color_of(l);
             let pts: Vec<(f64, f64)> = l
                 .points
                 .iter()
@@ -353,38 +362,53 @@ pub fn plot(rep: &PropsReport, path: &Path) -> Result<(), String> {
                 })
                 .collect();
             let style = color.stroke_width(2);
-            let label = format!("{}{}", l.label, if l.unseen { " (unseen)" } else { "" });
-            let drawn = if l.unseen {
+            if l.unseen {
                 chart
                     .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))
-                    .map_err(|e| e.to_string())?
+                    .map_err(|e| e.to_string())?;
             } else {
                 chart
                     .draw_series(LineSeries::new(pts.clone(), style))
-                    .map_err(|e| e.to_string())?
-            };
-            if text {
-                drawn.label(label).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                    .map_err(|e| e.to_string())?;
             }
             chart
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
                 .map_err(|e| e.to_string())?;
         }
-        if text {
-            chart
-                .configure_series_labels()
-                .position(if row == 0 {
-                    SeriesLabelPosition::LowerLeft
-                } else {
-                    SeriesLabelPosition::UpperLeft
-                })
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
+    }
+    if legend_rows > 0 {
+        for (i, l) in rep.lines.iter().enumerate() {
+            let color = color_of(l);
+            let x = 70 + (i % per_row * LEGEND_ENTRY_WIDTH) as i32;
+            let y = 16 + (i / per_row * 24) as i32;
+            // The sample is dashed like the line it names (8 on, 5 off, as DashedLineSeries).
+            let segments: &[(i32, i32)] = if l.unseen {
+                &[(0, 8), (13, 21), (26, 34)]
+            } else {
+                &[(0, 34)]
+            };
+            for &(a, b) in segments {
+                legend
+                    .draw(&PathElement::new(
+                        vec![(x + a, y), (x + b, y)],
+                        color.stroke_width(2),
+                    ))
+                    .map_err(|e| e.to_string())?;
+            }
+            legend
+                .draw(&Circle::new((x + 17, y), 4, color.filled()))
+                .map_err(|e| e.to_string())?;
+            legend
+                .draw(&Text::new(
+                    l.title(),
+                    (x + 44, y - 8),
+                    ("sans-serif", 16).into_font().color(&BLACK),
+                ))
                 .map_err(|e| e.to_string())?;
         }
     }
     root.present().map_err(|e| e.to_string())
 }
+
+/// The legend strip's width per entry, in pixels.
+const LEGEND_ENTRY_WIDTH: usize = 260;

@@ -225,4 +225,14 @@ fn plot_writes_a_png() {
     props_report::plot(&rep, &png).unwrap();
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: width and height, big-endian, after the signature and the chunk's length and type.
+    let dim = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    assert_eq!(dim(16), 2 * 560, "one 560-pixel column per budget");
+    // Two groups fit one legend row, drawn below the 900-pixel panels where text can be drawn.
+    let legend = if actor::render::fonts_available() {
+        16 + 24
+    } else {
+        0
+    };
+    assert_eq!(dim(20), 900 + legend);
 }
