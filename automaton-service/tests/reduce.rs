@@ -5,9 +5,8 @@
 
 mod common;
 
-use automaton_service::semantics::{Lasso, accepts, holds};
 use automaton_service::{Options, translate_ltl};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 #[path = "common/randltl.rs"]
@@ -16,17 +15,8 @@ mod randltl;
 const FORMULAS: usize = 300;
 const WORDS: usize = 60;
 
-fn random_lasso(rng: &mut ChaCha8Rng) -> Lasso {
-    let len = rng.random_range(1..=8);
-    Lasso {
-        letters: (0..len).map(|_| rng.random_range(0..16u64)).collect(),
-        loop_start: rng.random_range(0..len),
-    }
-}
-
 #[test]
 fn reduced_automata_of_random_formulae_are_exact_and_smaller() {
-    let props = common::props(4);
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let unreduced = Options {
         unreduced: true,
@@ -42,15 +32,7 @@ fn reduced_automata_of_random_formulae_are_exact_and_smaller() {
         reduced_total += r;
         plain_total += p;
         smaller += usize::from(r < p);
-        for _ in 0..WORDS {
-            let w = random_lasso(&mut rng);
-            let want = holds(&f, &props, &w);
-            assert_eq!(
-                accepts(&ldba, &props, &w),
-                want,
-                "{text} on {w:?}: the semantics say {want}"
-            );
-        }
+        common::assert_exact_on_lassos(&ldba, &f, &text, &mut rng, WORDS);
     }
     // The merges must actually happen on this workload, or the exactness above tests nothing.
     assert!(

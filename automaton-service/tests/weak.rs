@@ -4,11 +4,11 @@
 
 mod common;
 
-use automaton_service::semantics::{Lasso, accepts, holds};
+use automaton_service::semantics::{accepts, holds};
 use automaton_service::{Options, translate_ltl};
 use proptest::prelude::*;
 use proto::Ltl;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 #[path = "common/randltl.rs"]
@@ -16,14 +16,6 @@ mod randltl;
 
 const FORMULAS: usize = 300;
 const WORDS: usize = 100;
-
-fn random_lasso(rng: &mut ChaCha8Rng) -> Lasso {
-    let len = rng.random_range(1..=8);
-    Lasso {
-        letters: (0..len).map(|_| rng.random_range(0..16u64)).collect(),
-        loop_start: rng.random_range(0..len),
-    }
-}
 
 fn no_weak() -> Options {
     Options {
@@ -36,7 +28,6 @@ fn no_weak() -> Options {
 /// formulae; each pick accepts exactly the formula's models and no formula grows.
 #[test]
 fn weak_automata_of_random_formulae_are_exact_and_never_larger() {
-    let props = common::props(4);
     let mut rng = ChaCha8Rng::seed_from_u64(21);
     let (mut weak, mut total, mut general_total) = (0, 0, 0);
     for f in randltl::random_formulas(5, FORMULAS) {
@@ -54,15 +45,7 @@ fn weak_automata_of_random_formulae_are_exact_and_never_larger() {
             continue;
         }
         weak += 1;
-        for _ in 0..WORDS {
-            let w = random_lasso(&mut rng);
-            let want = holds(&f, &props, &w);
-            assert_eq!(
-                accepts(&ldba, &props, &w),
-                want,
-                "{text} on {w:?}: the semantics say {want}"
-            );
-        }
+        common::assert_exact_on_lassos(&ldba, &f, &text, &mut rng, WORDS);
     }
     // The portfolio must actually pick weak automata here, or the check above tests nothing.
     assert!(
@@ -76,7 +59,6 @@ fn weak_automata_of_random_formulae_are_exact_and_never_larger() {
 /// exact. (`F b U (G c ∧ F a)` is `F G c`-like where `b` recurs.)
 #[test]
 fn languages_beyond_obligation_are_not_built_weak() {
-    let props = common::props(4);
     let mut rng = ChaCha8Rng::seed_from_u64(22);
     for text in [
         "F b U (G c & F a)",
@@ -88,11 +70,7 @@ fn languages_beyond_obligation_are_not_built_weak() {
         let f = proto::parse_ltl(text).expect(text);
         let ldba = translate_ltl(&f, text, &Options::default()).expect(text);
         assert!(!ldba.deterministic, "{text}");
-        for _ in 0..4 * WORDS {
-            let w = random_lasso(&mut rng);
-            let want = holds(&f, &props, &w);
-            assert_eq!(accepts(&ldba, &props, &w), want, "{text} on {w:?}");
-        }
+        common::assert_exact_on_lassos(&ldba, &f, text, &mut rng, 4 * WORDS);
     }
 }
 
@@ -101,7 +79,6 @@ fn languages_beyond_obligation_are_not_built_weak() {
 /// jumps than the general construction gives them, and the same language.
 #[test]
 fn obligation_regions_of_other_formulae_need_no_jumps() {
-    let props = common::props(4);
     let mut rng = ChaCha8Rng::seed_from_u64(23);
     for text in [
         "(a & G F b) | (!a & (F c | G d))",
@@ -120,11 +97,7 @@ fn obligation_regions_of_other_formulae_need_no_jumps() {
             general.num_live_states(),
             general.num_epsilon()
         );
-        for _ in 0..4 * WORDS {
-            let w = random_lasso(&mut rng);
-            let want = holds(&f, &props, &w);
-            assert_eq!(accepts(&ldba, &props, &w), want, "{text} on {w:?}");
-        }
+        common::assert_exact_on_lassos(&ldba, &f, text, &mut rng, 4 * WORDS);
     }
 }
 

@@ -127,6 +127,21 @@ pub struct Raw {
     pub deterministic_by_construction: bool,
 }
 
+impl Raw {
+    /// An automaton with no states yet, for a construction to fill.
+    fn empty(deterministic_by_construction: bool) -> Raw {
+        Raw {
+            states: Vec::new(),
+            edges: Vec::new(),
+            epsilon: Vec::new(),
+            initial: 0,
+            origin: Vec::new(),
+            residual: Vec::new(),
+            deterministic_by_construction,
+        }
+    }
+}
+
 /// The translation context: formula arena, BDD manager and the variable table linking them.
 pub struct Translator {
     pub arena: Arena,
@@ -228,15 +243,7 @@ impl Translator {
         }
         self.compute_one_shot(phi);
         let info = self.arena.info(phi);
-        let mut raw = Raw {
-            states: Vec::new(),
-            edges: Vec::new(),
-            epsilon: Vec::new(),
-            initial: 0,
-            origin: Vec::new(),
-            residual: Vec::new(),
-            deterministic_by_construction: false,
-        };
+        let mut raw = Raw::empty(false);
         let mut index: FxHashMap<StateKey, usize> = FxHashMap::default();
         let mut queue: VecDeque<usize> = VecDeque::new();
         let max_states = self.limits.max_states;

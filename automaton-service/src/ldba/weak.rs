@@ -236,15 +236,7 @@ impl Translator {
 
     /// The af-states from `phi` and their edges, none accepting yet.
     fn af_automaton(&mut self, phi: FormulaId) -> Result<Raw, TranslateError> {
-        let mut raw = Raw {
-            states: Vec::new(),
-            edges: Vec::new(),
-            epsilon: Vec::new(),
-            initial: 0,
-            origin: Vec::new(),
-            residual: Vec::new(),
-            deterministic_by_construction: true,
-        };
+        let mut raw = Raw::empty(true);
         let mut index: FxHashMap<Node, usize> = FxHashMap::default();
         let mut queue: VecDeque<usize> = VecDeque::new();
         let q0 = self.unfold(phi);

@@ -70,3 +70,34 @@ pub fn cli_states(formula: &str, extra: &[&str]) -> usize {
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
     json["states"].as_array().expect("states").len()
 }
+
+/// A random lasso over `props(4)`: 1–8 letters, the loop starting at any of them.
+pub fn random_lasso(rng: &mut impl rand::Rng) -> Lasso {
+    let len = rng.random_range(1..=8);
+    Lasso {
+        letters: (0..len).map(|_| rng.random_range(0..16u64)).collect(),
+        loop_start: rng.random_range(0..len),
+    }
+}
+
+/// Asserts that `ldba` accepts exactly the models of `f` (over `props(4)`) on `words` random
+/// lassos: the exact reference every construction and reduction is checked against.
+pub fn assert_exact_on_lassos(
+    ldba: &automaton_service::Ldba,
+    f: &Ltl,
+    text: &str,
+    rng: &mut impl rand::Rng,
+    words: usize,
+) {
+    use automaton_service::semantics::{accepts, holds};
+    let props = props(4);
+    for _ in 0..words {
+        let w = random_lasso(rng);
+        let want = holds(f, &props, &w);
+        assert_eq!(
+            accepts(ldba, &props, &w),
+            want,
+            "{text} on {w:?}: the semantics say {want}"
+        );
+    }
+}
