@@ -1,13 +1,19 @@
 //! How goal-directed is a FalloutWorld policy? For random (agent cell, goal cell) pairs on an
 //! empty radiation map and the task `F loc(goal)`, it prints, by Manhattan distance, how often
-//! the most likely action shortens the path and the probability mass on such actions, next to
-//! the mass a uniform policy puts there (0.2 per shortening move).
+//! the most likely action shortens the path, the probability mass on such actions next to the
+//! mass a uniform policy puts there (0.2 per shortening move), and the critic's value (mean ±
+//! std over the states: a critic that tells the distance falls by about a factor γ per cell).
 //!
-//! `cargo run --release -p learner --example fallout_probe -- RUN/checkpoint/weights.safetensors [--unseen]`
+//! With `--fit STEPS`, the weights file gives only the network's configuration: a fresh
+//! network of that shape is fitted to the shortest-path moves on the training cells by
+//! cross-entropy (`STEPS` Adam steps of `--batch` samples, default 1024, at `--lr`, default
+//! 5·10⁻⁴) and measured instead: what the network can represent, apart from what RL taught it.
+//!
+//! `cargo run --release -p learner --example fallout_probe -- RUN/final.safetensors [--unseen] [--fit STEPS [--batch N] [--lr X]]`
 
 use actor::env::fallout::ACTIONS;
 use actor::propsets::checkerboard;
-use learner::probe::{GoalBatch, HEAD};
+use learner::probe::{GoalBatch, HEAD, fit_shortest_moves};
 use policy::burn::tensor::activation::softmax;
 use policy::layers::to_vec;
 use policy::weights;
@@ -15,24 +21,67 @@ use rand::SeedableRng;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage =
+        "usage: fallout_probe WEIGHTS.safetensors [--unseen] [--fit STEPS [--batch N] [--lr X]]";
+    let option = |name: &str| -> Result<Option<&str>, String> {
+        match args.iter().position(|a| a == name) {
+            None => Ok(None),
+            Some(i) => match args.get(i + 1) {
+                Some(v) => Ok(Some(v.as_str())),
+                None => Err(format!("{name} needs a value; {usage}")),
+            },
+        }
+    };
+    let number = |name: &str, default: f64| -> Result<f64, String> {
+        option(name)?.map_or(Ok(default), |v| {
+            v.parse().map_err(|e| format!("{name} {v}: {e}; {usage}"))
+        })
+    };
+    let fit = option("--fit")?
+        .map(|v| v.parse::<usize>().map_err(|e| format!("--fit {v}: {e}")))
+        .transpose()?;
+    let (batch, lr) = (number("--batch", 1024.0)? as usize, number("--lr", 5e-4)?);
+    let values = [option("--fit")?, option("--batch")?, option("--lr")?];
     let path = args
         .iter()
-        .find(|a| !a.starts_with("--"))
-        .ok_or("usage: fallout_probe WEIGHTS.safetensors [--unseen]")?;
-    let goals = checkerboard(usize::from(args.iter().any(|a| a == "--unseen")));
+        .find(|a| !a.starts_with("--") && !values.contains(&Some(a.as_str())))
+        .ok_or(usage)?;
+    let unseen = args.iter().any(|a| a == "--unseen");
+    let goals = checkerboard(usize::from(unseen));
     let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
     let (_, net) = weights::read_header(&bytes)?;
-    let dev = policy::cpu_device();
-    let mut model = weights::build(&net, &dev, 0);
-    weights::load(&mut model, &bytes)?;
+
+    let dev = match fit {
+        None => policy::cpu_device(),
+        Some(_) => policy::cpu_device().autodiff(),
+    };
+    let model = match fit {
+        None => {
+            let mut model = weights::build(&net, &dev, 0);
+            weights::load(&mut model, &bytes)?;
+            model
+        }
+        Some(steps) => {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+            let fresh = weights::build(&net, &dev, 5);
+            let train = checkerboard(0);
+            let fitted = fit_shortest_moves(fresh, &net, &dev, &train, steps, batch, lr, &mut rng);
+            println!(
+                "a fresh network of {path}'s shape, fitted to the shortest moves on the training cells: {steps} steps of {batch} at lr {lr}"
+            );
+            fitted
+        }
+    };
 
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let batch = GoalBatch::sample(4000, &goals, &mut rng);
     let probs = to_vec(softmax(batch.logits(&model, &net, &dev), 1));
+    let value = to_vec(batch.values(&model, &net, &dev));
     let greedy = batch.greedy_shortens(&probs);
 
     let names = ["1", "2", "3–4", "5–8", "9–14", "15+"];
-    let mut rows = [(0f64, 0f64, 0f64, 0usize); 6];
+    // Per row: greedy right, shortening mass, uniform's mass, value sum, value square sum, states.
+    let mut rows = [(0f64, 0f64, 0f64, 0f64, 0f64, 0usize); 6];
     for i in 0..batch.len() {
         let p = &probs[i * HEAD..i * HEAD + ACTIONS];
         let shortens = batch.shortens[i];
@@ -45,19 +94,31 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             9..=14 => 4,
             _ => 5,
         };
-        rows[row].0 += f64::from(u8::from(greedy[i]));
-        rows[row].1 += f64::from(mass);
-        rows[row].2 += shortens.iter().filter(|&&s| s).count() as f64 / ACTIONS as f64;
-        rows[row].3 += 1;
+        let v = f64::from(value[i]);
+        let r = &mut rows[row];
+        r.0 += f64::from(u8::from(greedy[i]));
+        r.1 += f64::from(mass);
+        r.2 += shortens.iter().filter(|&&s| s).count() as f64 / ACTIONS as f64;
+        r.3 += v;
+        r.4 += v * v;
+        r.5 += 1;
     }
     println!(
-        "| distance | greedy move shortens | mass on shortening moves | uniform policy's | states |"
+        "| distance | greedy move shortens | mass on shortening moves | uniform policy's | critic's value | states |"
     );
-    println!("|---|---|---|---|---|");
-    for (name, (g, m, u, c)) in names.iter().zip(rows) {
+    println!("|---|---|---|---|---|---|");
+    for (name, (g, m, u, vs, vs2, c)) in names.iter().zip(rows) {
         let c1 = c.max(1) as f64;
+        let mean = vs / c1;
+        let critic = match fit {
+            Some(_) => "— (not fitted)".to_string(),
+            None => format!(
+                "{mean:.3} ± {:.3}",
+                (vs2 / c1 - mean * mean).max(0.0).sqrt()
+            ),
+        };
         println!(
-            "| {name} | {:.3} | {:.3} | {:.3} | {c} |",
+            "| {name} | {:.3} | {:.3} | {:.3} | {critic} | {c} |",
             g / c1,
             m / c1,
             u / c1

@@ -445,6 +445,10 @@ mod tests {
             (0.01, 8_000_000)
         );
         let mut wide = read("fallout-cpu-local-wide.toml");
+        let mut discounted = read("fallout-cpu-local-wide-g098.toml");
+        assert_eq!(discounted.ppo.gamma, 0.98);
+        discounted.ppo.gamma = wide.ppo.gamma;
+        assert_eq!(discounted, wide, "fallout-cpu-local-wide-g098.toml");
         let mut local = read("fallout-cpu-local.toml");
         let sizes = wide.sizes(EnvKind::Fallout).unwrap();
         assert_eq!((sizes.actor_critic, sizes.gru), (vec![256, 256], 64));

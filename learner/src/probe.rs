@@ -1,11 +1,15 @@
 //! Goal-conditioning probes on FalloutWorld: batches of single-reach tasks `F loc(goal)` with
-//! the agent alone on an empty map, so the goal is only in the sequence, and how often a
-//! network's most likely move shortens the path. The goal-conditioning test fits a network to
-//! these batches; the `fallout_probe` example measures a trained policy on them.
+//! the agent alone on an empty map, so the goal is only in the sequence; how often a
+//! network's most likely move shortens the path, and what its critic predicts, by distance to
+//! the goal; and [`fit_shortest_moves`], which fits a network to the shortest-path moves by
+//! cross-entropy (no RL), to tell what a network can represent from what RL has taught it.
+//! The goal-conditioning test and the `fallout_probe` example use them.
 
 use actor::env::fallout::{ACTIONS, CELLS, SIDE};
+use policy::burn::optim::{AdamConfig, GradientsParams};
 use policy::burn::prelude::*;
-use policy::distribution::mask_logits;
+use policy::burn::tensor::{Int, TensorData};
+use policy::distribution::{discrete_log_prob, mask_logits};
 use policy::layers::{floats, ints, to_vec};
 use policy::{ActorCritic, EncodedTensors, NetConfig, TaskContext, encode};
 use proto::{BoolFormula, Proposition, ReachAvoid, Sequence};
@@ -84,6 +88,22 @@ impl GoalBatch {
     /// The network's action logits `[n, 6]` with ε masked out (no jump is possible here).
     pub fn logits(&self, model: &ActorCritic, net: &NetConfig, device: &Device) -> Tensor<2> {
         let n = self.len();
+        let head = self.forward(model, net, device).head;
+        mask_logits(head, Tensor::zeros([n, 1], device))
+    }
+
+    /// The critic's value of each sample `[n]`.
+    pub fn values(&self, model: &ActorCritic, net: &NetConfig, device: &Device) -> Tensor<1> {
+        self.forward(model, net, device).value
+    }
+
+    fn forward(
+        &self,
+        model: &ActorCritic,
+        net: &NetConfig,
+        device: &Device,
+    ) -> policy::PolicyOutput {
+        let n = self.len();
         let contexts: Vec<TaskContext<'_>> = (0..n)
             .map(|i| TaskContext {
                 sequence: &self.sequences[i],
@@ -91,12 +111,11 @@ impl GoalBatch {
             })
             .collect();
         let enc = EncodedTensors::new(net, &encode(net, &contexts), device);
-        let out = model.forward(
+        model.forward(
             floats(self.obs.clone(), [n, 2 * CELLS], device),
             &enc,
             ints((0..n as i64).collect(), device),
-        );
-        mask_logits(out.head, Tensor::zeros([n, 1], device))
+        )
     }
 
     /// Per sample, whether the most likely of the five moves shortens the path, given
@@ -120,6 +139,35 @@ impl GoalBatch {
         let right = self.greedy_shortens(&to_vec(self.logits(model, net, device)));
         right.iter().filter(|&&r| r).count() as f64 / self.len().max(1) as f64
     }
+}
+
+/// Fits `model` (on an autodiff device) to the shortest-path move of fresh [`GoalBatch`]es on
+/// `goals` by cross-entropy: `steps` Adam steps of `batch` samples at learning rate `lr`.
+/// Supervised, so it shows what the network can represent, apart from what PPO's returns
+/// teach it.
+#[allow(clippy::too_many_arguments)]
+pub fn fit_shortest_moves(
+    mut model: ActorCritic,
+    net: &NetConfig,
+    device: &Device,
+    goals: &[[u8; 2]],
+    steps: usize,
+    batch: usize,
+    lr: f64,
+    rng: &mut impl Rng,
+) -> ActorCritic {
+    let mut optimizer = AdamConfig::new().init();
+    for _ in 0..steps {
+        let b = GoalBatch::sample(batch, goals, rng);
+        let label =
+            Tensor::<2, Int>::from_data(TensorData::new(b.label.clone(), [b.len(), 1]), device);
+        let loss = discrete_log_prob(b.logits(&model, net, device), label)
+            .mean()
+            .neg();
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        model = optimizer.step(lr, model, grads);
+    }
+    model
 }
 
 #[cfg(test)]

@@ -10,11 +10,7 @@
 
 use actor::EnvKind;
 use actor::propsets::checkerboard;
-use learner::probe::GoalBatch;
-use policy::burn::optim::{AdamConfig, GradientsParams};
-use policy::burn::prelude::*;
-use policy::burn::tensor::{Int, TensorData};
-use policy::distribution::discrete_log_prob;
+use learner::probe::{GoalBatch, fit_shortest_moves};
 use policy::{Method, weights};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -28,20 +24,10 @@ fn fit(method: Method, steps: usize) -> (f64, f64) {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dev = policy::cpu_device().autodiff();
     let net = learner::setup::net_config(EnvKind::Fallout, method, false);
-    let mut model = weights::build(&net, &dev, 5);
-    let mut optimizer = AdamConfig::new().init();
     let (train, unseen) = (checkerboard(0), checkerboard(1));
     let mut rng = ChaCha8Rng::seed_from_u64(17);
-    for _ in 0..steps {
-        let b = GoalBatch::sample(256, &train, &mut rng);
-        let label =
-            Tensor::<2, Int>::from_data(TensorData::new(b.label.clone(), [b.len(), 1]), &dev);
-        let loss = discrete_log_prob(b.logits(&model, &net, &dev), label)
-            .mean()
-            .neg();
-        let grads = GradientsParams::from_grads(loss.backward(), &model);
-        model = optimizer.step(1e-3, model, grads);
-    }
+    let model = weights::build(&net, &dev, 5);
+    let model = fit_shortest_moves(model, &net, &dev, &train, steps, 256, 1e-3, &mut rng);
     let mut rng = ChaCha8Rng::seed_from_u64(99);
     (
         GoalBatch::sample(1024, &train, &mut rng).accuracy(&model, &net, &dev),
