@@ -40,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fit = option("--fit")?
         .map(|v| v.parse::<usize>().map_err(|e| format!("--fit {v}: {e}")))
         .transpose()?;
-    let (batch, lr) = (number("--batch", 1024.0)? as usize, number("--lr", 5e-4)?);
+    let (fit_batch, lr) = (number("--batch", 1024.0)? as usize, number("--lr", 5e-4)?);
     let values = [option("--fit")?, option("--batch")?, option("--lr")?];
     let path = args
         .iter()
@@ -51,32 +51,31 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
     let (_, net) = weights::read_header(&bytes)?;
 
-    let dev = match fit {
-        None => policy::cpu_device(),
-        Some(_) => policy::cpu_device().autodiff(),
-    };
-    let model = match fit {
+    let (dev, model) = match fit {
         None => {
+            let dev = policy::cpu_device();
             let mut model = weights::build(&net, &dev, 0);
             weights::load(&mut model, &bytes)?;
-            model
+            (dev, model)
         }
         Some(steps) => {
+            let dev = policy::cpu_device().autodiff();
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
             let fresh = weights::build(&net, &dev, 5);
             let train = checkerboard(0);
-            let fitted = fit_shortest_moves(fresh, &net, &dev, &train, steps, batch, lr, &mut rng);
+            let fitted =
+                fit_shortest_moves(fresh, &net, &dev, &train, steps, fit_batch, lr, &mut rng);
             println!(
-                "a fresh network of {path}'s shape, fitted to the shortest moves on the training cells: {steps} steps of {batch} at lr {lr}"
+                "a fresh network of {path}'s shape, fitted to the shortest moves on the training cells: {steps} steps of {fit_batch} at lr {lr}"
             );
-            fitted
+            (dev, fitted)
         }
     };
 
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let batch = GoalBatch::sample(4000, &goals, &mut rng);
-    let probs = to_vec(softmax(batch.logits(&model, &net, &dev), 1));
-    let value = to_vec(batch.values(&model, &net, &dev));
+    let (logits, value) = batch.logits_and_values(&model, &net, &dev);
+    let (probs, value) = (to_vec(softmax(logits, 1)), to_vec(value));
     let greedy = batch.greedy_shortens(&probs);
 
     let names = ["1", "2", "3–4", "5–8", "9–14", "15+"];

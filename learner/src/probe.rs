@@ -87,14 +87,19 @@ impl GoalBatch {
 
     /// The network's action logits `[n, 6]` with ε masked out (no jump is possible here).
     pub fn logits(&self, model: &ActorCritic, net: &NetConfig, device: &Device) -> Tensor<2> {
-        let n = self.len();
-        let head = self.forward(model, net, device).head;
-        mask_logits(head, Tensor::zeros([n, 1], device))
+        self.logits_and_values(model, net, device).0
     }
 
-    /// The critic's value of each sample `[n]`.
-    pub fn values(&self, model: &ActorCritic, net: &NetConfig, device: &Device) -> Tensor<1> {
-        self.forward(model, net, device).value
+    /// The masked action logits `[n, 6]` and the critic's values `[n]`, from one forward pass.
+    pub fn logits_and_values(
+        &self,
+        model: &ActorCritic,
+        net: &NetConfig,
+        device: &Device,
+    ) -> (Tensor<2>, Tensor<1>) {
+        let out = self.forward(model, net, device);
+        let head = mask_logits(out.head, Tensor::zeros([self.len(), 1], device));
+        (head, out.value)
     }
 
     fn forward(
