@@ -274,7 +274,8 @@ enum Command {
         /// The `--run` group's evaluations with mean actions (`learner eval --deterministic`).
         #[arg(long)]
         deterministic: bool,
-        /// Write report.md, report.json and curves.png here.
+        /// Write report.md and report.json here, and with `--specs reach-avoid` curves.png (the
+        /// in-training reach-avoid evaluation, the same for every kind).
         #[arg(long)]
         out: Option<PathBuf>,
         /// The curves' shaded band.
@@ -495,7 +496,9 @@ fn run(cli: Cli) -> Result<(), String> {
             if let Some(dir) = out {
                 let json = serde_json::to_string_pretty(&rep).map_err(|e| e.to_string())?;
                 write_files(&dir, &[("report.md", &md), ("report.json", &json)])?;
-                if !rep.curves.is_empty() {
+                // The curves are the reach-avoid evaluation during training whatever the
+                // tables' kind: drawn once, with the reach-avoid report.
+                if !rep.curves.is_empty() && kind == kind_name(SpecKind::ReachAvoid) {
                     let path = dir.join("curves.png");
                     report::plot_curves(
                         &rep.curves,
