@@ -1,5 +1,6 @@
-//! How goal-directed is a FalloutWorld policy? For random (agent cell, goal cell) pairs on an
-//! empty radiation map and the task `F loc(goal)`, it prints, by Manhattan distance, how often
+//! How goal-directed is a FalloutWorld policy? For (agent cell, goal cell) pairs on an empty
+//! radiation map and the task `F loc(goal)` (every cell one or two cells from each goal, 4,000
+//! random pairs for the farther distances), it prints, by Manhattan distance, how often
 //! the most likely action shortens the path, the probability mass on such actions next to the
 //! mass a uniform policy puts there (0.2 per shortening move), and the critic's value (mean ±
 //! std over the states: a critic that tells the distance falls by about a factor γ per cell).
@@ -72,35 +73,41 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     };
 
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let batch = GoalBatch::sample(4000, &goals, &mut rng);
-    let (logits, value) = batch.logits_and_values(&model, &net, &dev);
-    let (probs, value) = (to_vec(softmax(logits, 1)), to_vec(value));
-    let greedy = batch.greedy_shortens(&probs);
-
     let names = ["1", "2", "3–4", "5–8", "9–14", "15+"];
     // Per row: greedy right, shortening mass, uniform's mass, value sum, value square sum, states.
     let mut rows = [(0f64, 0f64, 0f64, 0f64, 0f64, 0usize); 6];
-    for i in 0..batch.len() {
-        let p = &probs[i * HEAD..i * HEAD + ACTIONS];
-        let shortens = batch.shortens[i];
-        let mass: f32 = (0..ACTIONS).filter(|&k| shortens[k]).map(|k| p[k]).sum();
-        let row = match batch.distance[i] {
-            1 => 0,
-            2 => 1,
-            3..=4 => 2,
-            5..=8 => 3,
-            9..=14 => 4,
-            _ => 5,
-        };
-        let v = f64::from(value[i]);
-        let r = &mut rows[row];
-        r.0 += f64::from(u8::from(greedy[i]));
-        r.1 += f64::from(mass);
-        r.2 += shortens.iter().filter(|&&s| s).count() as f64 / ACTIONS as f64;
-        r.3 += v;
-        r.4 += v * v;
-        r.5 += 1;
+    // Rows 1 and 2 from every cell that near each goal, the farther ones from a uniform sample.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let near = GoalBatch::near(&goals, 2);
+    let far = GoalBatch::sample(4000, &goals, &mut rng);
+    for (batch, rows_of) in [(&near, 0..2), (&far, 2..6)] {
+        let (logits, value) = batch.logits_and_values(&model, &net, &dev);
+        let (probs, value) = (to_vec(softmax(logits, 1)), to_vec(value));
+        let greedy = batch.greedy_shortens(&probs);
+        for i in 0..batch.len() {
+            let p = &probs[i * HEAD..i * HEAD + ACTIONS];
+            let shortens = batch.shortens[i];
+            let mass: f32 = (0..ACTIONS).filter(|&k| shortens[k]).map(|k| p[k]).sum();
+            let row = match batch.distance[i] {
+                1 => 0,
+                2 => 1,
+                3..=4 => 2,
+                5..=8 => 3,
+                9..=14 => 4,
+                _ => 5,
+            };
+            if !rows_of.contains(&row) {
+                continue;
+            }
+            let v = f64::from(value[i]);
+            let r = &mut rows[row];
+            r.0 += f64::from(u8::from(greedy[i]));
+            r.1 += f64::from(mass);
+            r.2 += shortens.iter().filter(|&&s| s).count() as f64 / ACTIONS as f64;
+            r.3 += v;
+            r.4 += v * v;
+            r.5 += 1;
+        }
     }
     println!(
         "| distance | greedy move shortens | mass on shortening moves | uniform policy's | critic's value | states |"

@@ -36,45 +36,68 @@ impl GoalBatch {
     /// `n` tasks, goals drawn uniformly from `goals`, the agent uniformly on another cell.
     pub fn sample(n: usize, goals: &[[u8; 2]], rng: &mut impl Rng) -> GoalBatch {
         let n = if goals.is_empty() { 0 } else { n };
-        let mut b = GoalBatch {
-            obs: vec![0.0; n * 2 * CELLS],
+        let mut b = GoalBatch::with_capacity(n);
+        for _ in 0..n {
+            let goal = goals[rng.random_range(0..goals.len())].map(usize::from);
+            let agent = loop {
+                let (x, y) = (rng.random_range(0..SIDE), rng.random_range(0..SIDE));
+                if [x, y] != goal {
+                    break [x, y];
+                }
+            };
+            b.push(agent, goal);
+        }
+        b
+    }
+
+    /// Every task with the agent at most `max_distance` cells (Manhattan) from a goal of
+    /// `goals`, goal by goal: the states next to the goal, which a uniform sample holds few of.
+    pub fn near(goals: &[[u8; 2]], max_distance: usize) -> GoalBatch {
+        let mut b = GoalBatch::with_capacity(0);
+        for goal in goals.iter().map(|g| g.map(usize::from)) {
+            for y in 0..SIDE {
+                for x in 0..SIDE {
+                    let d = x.abs_diff(goal[0]) + y.abs_diff(goal[1]);
+                    if (1..=max_distance).contains(&d) {
+                        b.push([x, y], goal);
+                    }
+                }
+            }
+        }
+        b
+    }
+
+    fn with_capacity(n: usize) -> GoalBatch {
+        GoalBatch {
+            obs: Vec::with_capacity(n * 2 * CELLS),
             sequences: Vec::with_capacity(n),
             props: Vec::with_capacity(n),
             label: Vec::with_capacity(n),
             shortens: Vec::with_capacity(n),
             distance: Vec::with_capacity(n),
-        };
-        if goals.is_empty() {
-            return GoalBatch {
-                obs: Vec::new(),
-                ..b
-            };
         }
-        for i in 0..n {
-            let [gx, gy] = goals[rng.random_range(0..goals.len())].map(usize::from);
-            let (ax, ay) = loop {
-                let (x, y) = (rng.random_range(0..SIDE), rng.random_range(0..SIDE));
-                if (x, y) != (gx, gy) {
-                    break (x, y);
-                }
-            };
-            b.obs[i * 2 * CELLS + ay * SIDE + ax] = 1.0;
-            b.shortens.push([gy > ay, gy < ay, gx < ax, gx > ax, false]);
-            b.label.push(match (gx.cmp(&ax), gy > ay) {
-                (std::cmp::Ordering::Greater, _) => 3,
-                (std::cmp::Ordering::Less, _) => 2,
-                (std::cmp::Ordering::Equal, true) => 0,
-                (std::cmp::Ordering::Equal, false) => 1,
-            });
-            b.distance.push(ax.abs_diff(gx) + ay.abs_diff(gy));
-            let p = Proposition::instance("loc", vec![gx as f64, gy as f64]);
-            b.sequences.push(Sequence::new(vec![ReachAvoid {
-                reach: BoolFormula::Prop(p.clone()),
-                avoid: BoolFormula::False,
-            }]));
-            b.props.push(vec![p]);
-        }
-        b
+    }
+
+    /// Adds the task `F loc(goal)` with the agent on cell `agent` (another cell).
+    fn push(&mut self, [ax, ay]: [usize; 2], [gx, gy]: [usize; 2]) {
+        let at = self.obs.len();
+        self.obs.resize(at + 2 * CELLS, 0.0);
+        self.obs[at + ay * SIDE + ax] = 1.0;
+        self.shortens
+            .push([gy > ay, gy < ay, gx < ax, gx > ax, false]);
+        self.label.push(match (gx.cmp(&ax), gy > ay) {
+            (std::cmp::Ordering::Greater, _) => 3,
+            (std::cmp::Ordering::Less, _) => 2,
+            (std::cmp::Ordering::Equal, true) => 0,
+            (std::cmp::Ordering::Equal, false) => 1,
+        });
+        self.distance.push(ax.abs_diff(gx) + ay.abs_diff(gy));
+        let p = Proposition::instance("loc", vec![gx as f64, gy as f64]);
+        self.sequences.push(Sequence::new(vec![ReachAvoid {
+            reach: BoolFormula::Prop(p.clone()),
+            avoid: BoolFormula::False,
+        }]));
+        self.props.push(vec![p]);
     }
 
     pub fn len(&self) -> usize {
@@ -181,13 +204,10 @@ mod tests {
     use actor::env::fallout::moved;
     use rand::SeedableRng;
 
-    /// Labels, shortening moves and distances agree with the one-hot agent cell and the goal.
-    #[test]
-    fn samples_are_consistent() {
-        let goals = actor::propsets::checkerboard(0);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let b = GoalBatch::sample(500, &goals, &mut rng);
-        assert_eq!(b.len(), 500);
+    /// Labels, shortening moves and distances agree with the one-hot agent cell and the goal;
+    /// returns each sample's (agent cell, goal).
+    fn check_consistent(b: &GoalBatch, goals: &[[u8; 2]]) -> Vec<(usize, [usize; 2])> {
+        let mut pairs = Vec::new();
         for i in 0..b.len() {
             let cell = (0..CELLS)
                 .find(|&c| b.obs[i * 2 * CELLS + c] == 1.0)
@@ -212,6 +232,39 @@ mod tests {
                 let d = nx.abs_diff(gx) + ny.abs_diff(gy);
                 assert_eq!(b.shortens[i][k], d < b.distance[i], "move {k}");
             }
+            pairs.push((cell, [gx, gy]));
         }
+        pairs
+    }
+
+    #[test]
+    fn samples_are_consistent() {
+        let goals = actor::propsets::checkerboard(0);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let b = GoalBatch::sample(500, &goals, &mut rng);
+        assert_eq!(b.len(), 500);
+        check_consistent(&b, &goals);
+    }
+
+    /// `near` holds each goal's cells one or two of the environment's moves away, each once.
+    #[test]
+    fn near_holds_every_cell_within_two_moves() {
+        let goals = actor::propsets::checkerboard(1);
+        let b = GoalBatch::near(&goals, 2);
+        let mut got = check_consistent(&b, &goals);
+        got.sort_unstable();
+        let mut want = Vec::new();
+        for g in &goals {
+            let goal = usize::from(g[1]) * SIDE + usize::from(g[0]);
+            let mut cells: Vec<usize> = (0..ACTIONS)
+                .flat_map(|k| (0..ACTIONS).map(move |j| moved(moved(goal, k), j)))
+                .filter(|&c| c != goal)
+                .collect();
+            cells.sort_unstable();
+            cells.dedup();
+            want.extend(cells.into_iter().map(|c| (c, g.map(usize::from))));
+        }
+        want.sort_unstable();
+        assert_eq!(got, want);
     }
 }
