@@ -76,7 +76,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let names = ["1", "2", "3–4", "5–8", "9–14", "15+"];
     // Per row: greedy right, shortening mass, uniform's mass, value sum, value square sum, states.
     let mut rows = [(0f64, 0f64, 0f64, 0f64, 0f64, 0usize); 6];
-    // Rows 1 and 2 from every cell that near each goal, the farther ones from a uniform sample.
+    // Rows 1 and 2 from every cell near each goal, the farther rows from a uniform sample (whose
+    // few near-goal states are skipped).
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let near = GoalBatch::near(&goals, 2);
     let far = GoalBatch::sample(4000, &goals, &mut rng);
