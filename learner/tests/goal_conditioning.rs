@@ -27,7 +27,7 @@ fn fit(method: Method, steps: usize) -> (f64, f64) {
     let (train, unseen) = (checkerboard(0), checkerboard(1));
     let mut rng = ChaCha8Rng::seed_from_u64(17);
     let model = weights::build(&net, &dev, 5);
-    let model = fit_shortest_moves(model, &net, &dev, &train, steps, 256, 1e-3, &mut rng);
+    let model = fit_shortest_moves(model, &net, &dev, &train, 1, steps, 256, 1e-3, &mut rng);
     let mut rng = ChaCha8Rng::seed_from_u64(99);
     (
         GoalBatch::sample(1024, &train, &mut rng).accuracy(&model, &net, &dev),
