@@ -8,6 +8,10 @@
 //! chosen sequence's current reach is `EPSILON` (and the current assignment does not satisfy
 //! the next step's avoid), and it jumps to that sequence's next state.
 //!
+//! With [`EvalOptions::split_disjunctions`] (not the paper's rule) each candidate whose first
+//! reach is a disjunction is offered with each of its DNF cubes as the first reach as well
+//! ([`first_reach_refinements`]), so the critic picks which goal of a choice to head for.
+//!
 //! Finite specifications succeed at their first accepting transition; infinite ones count
 //! accepting visits to the step limit. Entering the sink is a violation.
 
@@ -84,6 +88,49 @@ pub struct EvalOptions {
     pub deterministic: bool,
     /// Record the first episode's states for rendering.
     pub trace_first: bool,
+    /// Offer each DNF cube of a candidate's first reach as a candidate of its own
+    /// ([`first_reach_refinements`]); the paper chooses among the automaton's sequences only.
+    pub split_disjunctions: bool,
+}
+
+/// The most alternatives a first reach is split into; a reach with more cubes stays whole.
+pub const MAX_SPLIT: usize = 8;
+
+/// `candidates`, each followed by its [`first_reach_refinements`].
+pub fn split_first_reach(candidates: Vec<Candidate>) -> Vec<Candidate> {
+    let mut out = Vec::with_capacity(candidates.len());
+    for c in candidates {
+        let refined = first_reach_refinements(&c);
+        out.push(c);
+        out.extend(refined);
+    }
+    out
+}
+
+/// When the first step's reach has two to [`MAX_SPLIT`] cubes in disjunctive normal form
+/// (`loc0 | loc1`, `(loc0 | loc1) & !rad0`), one copy of `c` per cube, with that cube as the
+/// first reach (the avoid and later steps unchanged); otherwise none. Reaching a cube reaches
+/// the original, so each copy is a refinement: a policy that completes it completes `c`, and
+/// the automaton, which tracks the real formula, moves on (and the plan is remade) whichever
+/// cube is reached first. The critic's values then choose among the goals, where one
+/// embedding of the disjunction does not tell the policy which goal is nearer (README,
+/// FalloutWorld).
+pub fn first_reach_refinements(c: &Candidate) -> Vec<Candidate> {
+    let cubes = match c.sequence.steps.first() {
+        Some(step) if !step.reach.is_epsilon() => step.reach.cubes(MAX_SPLIT),
+        _ => None,
+    };
+    match cubes {
+        Some(cubes) if cubes.len() > 1 => cubes
+            .into_iter()
+            .map(|cube| {
+                let mut copy = c.clone();
+                copy.sequence.steps[0].reach = cube;
+                copy
+            })
+            .collect(),
+        _ => Vec::new(),
+    }
 }
 
 /// Results on one specification.
@@ -162,6 +209,7 @@ fn plan(
     source: &mut dyn SequenceSource,
     slots: &mut [Slot],
     need: &[usize],
+    split: bool,
 ) {
     let mut obs = Vec::new();
     let mut contexts: Vec<Context> = Vec::new();
@@ -181,6 +229,7 @@ fn plan(
                     Vec::new()
                 }
             };
+            let seqs = if split { split_first_reach(seqs) } else { seqs };
             slot.plans.insert(state, seqs);
         }
         for (k, s) in slot.plans[&state].iter().enumerate() {
@@ -302,7 +351,7 @@ pub fn evaluate(
     let mut need: Vec<usize> = (0..slots.len()).collect();
     let mut actions = vec![0f32; slots.len() * width];
     while !slots.is_empty() {
-        plan(policy, source, &mut slots, &need);
+        plan(policy, source, &mut slots, &need, opts.split_disjunctions);
         need.clear();
         let allowed: Vec<bool> = slots.iter().map(Slot::epsilon_allowed).collect();
         let obs: Vec<f32> = slots.iter().flat_map(|s| s.obs.iter().copied()).collect();
@@ -426,6 +475,7 @@ pub fn reach_avoid_summary(
             seed,
             deterministic: false,
             trace_first: false,
+            split_disjunctions: false,
         };
         let results: Vec<SpecResult> = templates_for(env.kind)
             .filter(|t| t.kind == SpecKind::ReachAvoid)

@@ -73,6 +73,7 @@ impl EpisodeArgs {
                 grid: self.rgb_grid,
             },
             max_steps: None,
+            map_constraints: false,
         }
     }
 
@@ -278,6 +279,7 @@ fn run(cli: Cli) -> Result<(), String> {
                         grid: rgb_grid,
                     },
                     max_steps: max_episode_length,
+                    map_constraints: false,
                 },
                 curriculum,
                 num_envs,

@@ -297,3 +297,72 @@ fn constraints_shapes() {
         PropSet::build(EnvKind::Fallout, &PropSetConfig::default()),
     );
 }
+
+/// FalloutWorld's map facts (`map_constraints`) are exact on the current map: every cell's
+/// assignment is allowed, and wherever a `loc` holds, the allowed assignments give each `rad`
+/// the value the map has in that cell.
+#[test]
+fn map_constraints_are_exact_on_the_map() {
+    let mut rng = EnvRng::seed_from_u64(11);
+    for _ in 0..20 {
+        let mut env = AnyEnv::new(&actor::EnvConfig {
+            map_constraints: true,
+            ..actor::EnvConfig::new(EnvKind::Fallout)
+        });
+        env.reset(&mut rng, &[]);
+        let AnyEnv::Fallout(mut w) = env else {
+            unreachable!()
+        };
+        let cells: Vec<usize> = (0..3).map(|_| rng.random_range(0..CELLS)).collect();
+        let tols = [0.2, 0.45, 0.7];
+        let mut props: Vec<Proposition> = cells
+            .iter()
+            .map(|&c| prop("loc", &[(c % 21) as f64, (c / 21) as f64]))
+            .collect();
+        props.dedup();
+        props.extend(tols.iter().map(|&t| prop("rad", &[t])));
+        let f = props
+            .iter()
+            .map(|p| format!("F {p}"))
+            .collect::<Vec<_>>()
+            .join(" | ");
+        let ldba = translate(
+            &f,
+            &Options {
+                constraints: w.constraints(&props),
+                ..Options::default()
+            },
+        )
+        .unwrap();
+        let order: Vec<usize> = ldba
+            .atoms
+            .iter()
+            .map(|a| props.iter().position(|p| p == a).unwrap())
+            .collect();
+        for c in 0..CELLS {
+            w.set_agent(c);
+            let truth: Vec<bool> = order.iter().map(|&i| w.holds(&props[i])).collect();
+            assert!(ldba.allowed(&truth), "cell {c}: {truth:?} over {props:?}");
+        }
+        let rad = *w.radiation();
+        for m in 0..1u32 << order.len() {
+            let truth: Vec<bool> = (0..order.len()).map(|i| m >> i & 1 == 1).collect();
+            if !ldba.allowed(&truth) {
+                continue;
+            }
+            for (i, &pi) in order.iter().enumerate() {
+                let p = &props[pi];
+                if p.name != "loc" || !truth[i] {
+                    continue;
+                }
+                let cell = cell_index(p.params[0] as usize, p.params[1] as usize);
+                for (j, &pj) in order.iter().enumerate() {
+                    let r = &props[pj];
+                    if r.name == "rad" {
+                        assert_eq!(truth[j], rad[cell] > r.params[0] as f32, "{p} {r}");
+                    }
+                }
+            }
+        }
+    }
+}

@@ -29,6 +29,12 @@ pub struct EvalRequest<'a> {
     pub episodes: usize,
     pub seed: u64,
     pub deterministic: bool,
+    /// Offer each disjunct of a first reach as a sequence of its own (not the paper's rule;
+    /// [`actor::evaluate::split_first_reach`]).
+    pub split_disjunctions: bool,
+    /// FalloutWorld: the map's facts in the alphabet constraints (not the paper's rule;
+    /// [`actor::env::fallout::FalloutConfig::map_constraints`]).
+    pub map_constraints: bool,
     /// Write the first episode of each specification as a PNG into this directory.
     pub render: Option<&'a Path>,
     /// The run's RGB ablation grid (`run.json`'s `rgb_grid`), if any.
@@ -75,6 +81,7 @@ pub fn evaluate_templates(
     let (env, render) = (req.env, req.render);
     let mut env_cfg = env_config(env, req.props, req.seed);
     env_cfg.props.grid = req.rgb_grid;
+    env_cfg.map_constraints = req.map_constraints;
     let opts = EvalOptions {
         env: env_cfg,
         episodes: req.episodes,
@@ -82,6 +89,7 @@ pub fn evaluate_templates(
         seed: req.seed,
         deterministic: req.deterministic,
         trace_first: render.is_some(),
+        split_disjunctions: req.split_disjunctions,
     };
     let mut out = Vec::new();
     for t in templates {

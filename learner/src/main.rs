@@ -227,6 +227,16 @@ enum Command {
         /// Take the mean action (and ε when p_ε > 0.7) instead of sampling from the policy.
         #[arg(long)]
         deterministic: bool,
+        /// Offer each disjunct of a sequence's first reach as a sequence of its own, so that
+        /// the critic chooses which goal of a choice to head for (not the paper's rule, which
+        /// chooses among the automaton's sequences only; written to `eval-KIND…-split.json`).
+        #[arg(long)]
+        split_disjunctions: bool,
+        /// FalloutWorld: give the automaton the map's facts (which goal cells lie above which
+        /// radiation thresholds), so that it drops assignments the map cannot produce and
+        /// `loc0 & !rad0` becomes `loc0` (not the paper's rule; `eval-KIND…-map.json`).
+        #[arg(long)]
+        map_constraints: bool,
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Which weights: `latest` (final, else the checkpoint's), `best` (best in-training
@@ -365,6 +375,8 @@ fn run(cli: Cli) -> Result<(), String> {
             unseen,
             render,
             deterministic,
+            split_disjunctions,
+            map_constraints,
             seed,
             weights,
             out,
@@ -399,6 +411,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 episodes,
                 seed,
                 deterministic,
+                split_disjunctions,
+                map_constraints,
                 render: render_dir.as_deref(),
                 rgb_grid,
             };
@@ -425,6 +439,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 unseen,
                 weights: weights_arg,
                 deterministic,
+                split: split_disjunctions,
+                map: map_constraints,
             };
             let file = out.join(report::eval_file_name(name, &which));
             std::fs::write(&file, json).map_err(|e| format!("writing {}: {e}", file.display()))?;
@@ -483,6 +499,8 @@ fn run(cli: Cli) -> Result<(), String> {
                         unseen,
                         weights,
                         deterministic,
+                        split: false,
+                        map: false,
                     },
                 });
             }

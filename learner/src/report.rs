@@ -17,13 +17,19 @@ use serde::Serialize;
 use crate::metrics::Row;
 
 /// Which evaluation of a run: on unseen propositions or not, of which weights, sampling
-/// actions or taking the mean action.
+/// actions or taking the mean action, choosing among disjuncts or not.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Which {
     pub unseen: bool,
     /// `latest`, `best` or a weights file, as for `learner eval --weights`.
     pub weights: String,
     pub deterministic: bool,
+    /// Disjunctive first reaches split into their disjuncts (`learner eval
+    /// --split-disjunctions`).
+    pub split: bool,
+    /// FalloutWorld's map facts in the alphabet constraints (`learner eval
+    /// --map-constraints`).
+    pub map: bool,
 }
 
 impl Default for Which {
@@ -32,15 +38,18 @@ impl Default for Which {
             unseen: false,
             weights: "latest".into(),
             deterministic: false,
+            split: false,
+            map: false,
         }
     }
 }
 
 /// The file `learner eval` writes its results to, inside the run directory: `eval-KIND.json`
 /// for the final (latest) weights on the training propositions, sampling actions; with
-/// `-unseen` for unseen propositions, `-best` (or `-STEM` for a weights file) for other weights
-/// and `-deterministic` for mean actions. `kind` is `reach_avoid`, `finite`, `infinite` or
-/// `custom`.
+/// `-unseen` for unseen propositions, `-best` (or `-STEM` for a weights file) for other weights,
+/// `-deterministic` for mean actions, `-split` for disjunctions split into their disjuncts and
+/// `-map` for FalloutWorld's map facts in the constraints.
+/// `kind` is `reach_avoid`, `finite`, `infinite` or `custom`.
 pub fn eval_file_name(kind: &str, which: &Which) -> String {
     let weights = match which.weights.as_str() {
         "latest" => String::new(),
@@ -53,13 +62,15 @@ pub fn eval_file_name(kind: &str, which: &Which) -> String {
         ),
     };
     format!(
-        "eval-{kind}{}{weights}{}.json",
+        "eval-{kind}{}{weights}{}{}{}.json",
         if which.unseen { "-unseen" } else { "" },
         if which.deterministic {
             "-deterministic"
         } else {
             ""
-        }
+        },
+        if which.split { "-split" } else { "" },
+        if which.map { "-map" } else { "" }
     )
 }
 
@@ -81,10 +92,12 @@ pub struct Group {
 }
 
 impl Group {
-    /// Parses `LABEL=DIR[,DIR…][@unseen][@best][@deterministic]` (the `--group` argument).
+    /// Parses `LABEL=DIR[,DIR…][@unseen][@best][@deterministic][@split][@map]` (the `--group` argument).
     pub fn parse(arg: &str) -> Result<Group, String> {
         let (label, rest) = arg.split_once('=').ok_or_else(|| {
-            format!("group '{arg}': expected LABEL=DIR[,DIR…][@unseen][@best][@deterministic]")
+            format!(
+                "group '{arg}': expected LABEL=DIR[,DIR…][@unseen][@best][@deterministic][@split][@map]"
+            )
         })?;
         let label = label.trim();
         if label.is_empty() {
@@ -98,10 +111,12 @@ impl Group {
                 "unseen" => which.unseen = true,
                 "best" => which.weights = "best".into(),
                 "deterministic" => which.deterministic = true,
+                "split" => which.split = true,
+                "map" => which.map = true,
                 other => {
                     return Err(format!(
                         "group '{label}': unknown modifier '@{other}' (use @unseen, @best, \
-                         @deterministic)"
+                         @deterministic, @split, @map)"
                     ));
                 }
             }
@@ -762,6 +777,12 @@ mod tests {
         assert_eq!(
             eval_file_name("reach_avoid", &mean.which),
             "eval-reach_avoid-deterministic.json"
+        );
+        let split = Group::parse("A=x@unseen@split@map").unwrap();
+        assert!(split.which.split && split.which.map && split.which.unseen);
+        assert_eq!(
+            eval_file_name("custom", &split.which),
+            "eval-custom-unseen-split-map.json"
         );
         let file = Which {
             weights: "runs/x/ckpt-40.safetensors".into(),

@@ -28,6 +28,7 @@ fn summary_is_the_templates_mean_success_and_length_on_both_sets() {
             seed,
             deterministic: false,
             trace_first: false,
+            split_disjunctions: false,
         };
         let mut policy = InferencePolicy::new(net.clone(), 5);
         let results: Vec<_> = templates_for(EnvKind::Fallout)

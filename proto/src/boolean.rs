@@ -90,6 +90,28 @@ impl BoolFormula {
         }
     }
 
+    /// The formula's disjunctive normal form, cube by cube (each a conjunction of literals),
+    /// or `None` when it has more than `max` cubes on the way or holds ε. Contradictory cubes
+    /// (`p & !p`) and repeated ones are dropped, so `False` has none and `True` one, empty.
+    pub fn cubes(&self, max: usize) -> Option<Vec<BoolFormula>> {
+        let cubes = literal_cubes(self, true, max)?;
+        Some(
+            cubes
+                .into_iter()
+                .map(|c| {
+                    BoolFormula::and(c.into_iter().map(|(p, positive)| {
+                        let atom = BoolFormula::Prop(p);
+                        if positive {
+                            atom
+                        } else {
+                            BoolFormula::Not(Box::new(atom))
+                        }
+                    }))
+                })
+                .collect(),
+        )
+    }
+
     /// Number of syntax-tree nodes, the size measure that formula minimisation reduces.
     pub fn size(&self) -> usize {
         match self {
@@ -368,6 +390,75 @@ impl fmt::Display for Sequence {
     }
 }
 
+/// A cube: literals (proposition, polarity), each proposition once.
+type Cube = Vec<(Proposition, bool)>;
+
+/// The DNF cubes of `f` (of `!f` when `positive` is false), `None` past `max` cubes or at ε.
+fn literal_cubes(f: &BoolFormula, positive: bool, max: usize) -> Option<Vec<Cube>> {
+    let cubes = match (f, positive) {
+        (BoolFormula::Epsilon, _) => return None,
+        (BoolFormula::True, true) | (BoolFormula::False, false) => vec![Vec::new()],
+        (BoolFormula::True, false) | (BoolFormula::False, true) => Vec::new(),
+        (BoolFormula::Prop(p), _) => vec![vec![(p.clone(), positive)]],
+        (BoolFormula::Not(g), _) => literal_cubes(g, !positive, max)?,
+        // A disjunction (or a negated conjunction): the union of the parts' cubes.
+        (BoolFormula::Or(xs), true) | (BoolFormula::And(xs), false) => {
+            let mut out: Vec<Cube> = Vec::new();
+            for x in xs {
+                for c in literal_cubes(x, positive, max)? {
+                    if !out.iter().any(|o| same_cube(o, &c)) {
+                        out.push(c);
+                    }
+                }
+                if out.len() > max {
+                    return None;
+                }
+            }
+            out
+        }
+        // A conjunction (or a negated disjunction): every way of taking one cube of each part.
+        (BoolFormula::And(xs), true) | (BoolFormula::Or(xs), false) => {
+            let mut out: Vec<Cube> = vec![Vec::new()];
+            for x in xs {
+                let part = literal_cubes(x, positive, max)?;
+                let mut next: Vec<Cube> = Vec::new();
+                for a in &out {
+                    for b in &part {
+                        let Some(c) = merge_cubes(a, b) else { continue };
+                        if !next.iter().any(|o| same_cube(o, &c)) {
+                            next.push(c);
+                        }
+                        if next.len() > max {
+                            return None;
+                        }
+                    }
+                }
+                out = next;
+            }
+            out
+        }
+    };
+    (cubes.len() <= max).then_some(cubes)
+}
+
+/// Whether two cubes hold the same literals (in any order).
+fn same_cube(a: &Cube, b: &Cube) -> bool {
+    a.len() == b.len() && a.iter().all(|l| b.contains(l))
+}
+
+/// The conjunction of two cubes, `None` when one's literal contradicts the other's.
+fn merge_cubes(a: &Cube, b: &Cube) -> Option<Cube> {
+    let mut out = a.clone();
+    for (p, positive) in b {
+        match out.iter().find(|(q, _)| q == p) {
+            Some((_, same)) if same == positive => {}
+            Some(_) => return None,
+            None => out.push((p.clone(), *positive)),
+        }
+    }
+    Some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -411,5 +502,68 @@ mod tests {
         let back: Sequence = serde_json::from_str(&json).unwrap();
         assert_eq!(back, seq);
         assert!(serde_json::from_str::<BoolFormula>("\"a &\"").is_err());
+    }
+
+    /// `cubes` is exact: on every assignment the formula holds iff one of its cubes does, each
+    /// cube is a conjunction of literals over the formula's propositions, and a formula with
+    /// more cubes than allowed (or ε) has none.
+    #[test]
+    fn cubes_are_an_exact_disjunctive_normal_form() {
+        use proptest::prelude::*;
+        use proptest::test_runner::{Config, TestRunner};
+        let atoms = ["a", "b", "c", "d"];
+        let leaf = prop_oneof![
+            Just(BoolFormula::True),
+            Just(BoolFormula::False),
+            (0..atoms.len()).prop_map(move |i| BoolFormula::atom(atoms[i])),
+        ];
+        let formula = leaf.prop_recursive(4, 24, 3, |inner| {
+            prop_oneof![
+                inner.clone().prop_map(|f| BoolFormula::Not(Box::new(f))),
+                proptest::collection::vec(inner.clone(), 2..4).prop_map(BoolFormula::And),
+                proptest::collection::vec(inner, 2..4).prop_map(BoolFormula::Or),
+            ]
+        });
+        let mut runner = TestRunner::new(Config {
+            cases: 2000,
+            rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha,
+            ..Config::default()
+        });
+        runner
+            .run(&formula, |f| {
+                let cubes = f
+                    .cubes(16)
+                    .expect("four atoms have at most 81 cubes, 16 here");
+                for c in &cubes {
+                    let literal = |x: &BoolFormula| match x {
+                        BoolFormula::Prop(_) => true,
+                        BoolFormula::Not(p) => matches!(**p, BoolFormula::Prop(_)),
+                        _ => false,
+                    };
+                    match c {
+                        BoolFormula::And(xs) => prop_assert!(xs.iter().all(literal), "{c}"),
+                        BoolFormula::True => {}
+                        x => prop_assert!(literal(x), "{c}"),
+                    }
+                }
+                for m in 0..16u32 {
+                    let mut holds = |p: &Proposition| {
+                        atoms
+                            .iter()
+                            .position(|a| *a == p.name)
+                            .is_some_and(|i| m >> i & 1 == 1)
+                    };
+                    let any = cubes.iter().any(|c| c.eval(&mut holds));
+                    prop_assert_eq!(f.eval(&mut holds), any, "{} on {:04b}: {:?}", f, m, cubes);
+                }
+                Ok(())
+            })
+            .unwrap_or_else(|e| panic!("{e}"));
+        let wide = BoolFormula::parse("(a | b) & (c | d) & (e | g)").unwrap();
+        assert_eq!(wide.cubes(8).map(|c| c.len()), Some(8));
+        assert_eq!(wide.cubes(7), None);
+        assert_eq!(BoolFormula::parse("a & !a").unwrap().cubes(4), Some(vec![]));
+        assert_eq!(BoolFormula::True.cubes(4), Some(vec![BoolFormula::True]));
+        assert_eq!(BoolFormula::Epsilon.cubes(4), None);
     }
 }

@@ -19,8 +19,7 @@
 //! task, and every goal is reachable from the start through cells at or under it. The map and
 //! start are redrawn until that holds.
 
-use proto::Constraint;
-use proto::Proposition;
+use proto::{BoolFormula, Constraint, Proposition};
 use rand::Rng;
 use std::f64::consts::PI;
 
@@ -50,6 +49,12 @@ pub struct FalloutConfig {
     pub truncate: f64,
     /// Redraws of map and start before a reset gives up on a task's validity.
     pub max_redraws: usize,
+    /// Whether [`Env::constraints`] adds the current map's facts: for each `loc` cell and
+    /// `rad` threshold of the formula, whether the cell lies above the threshold. The map does
+    /// not change within an episode, so they are sound until the next reset; they let the
+    /// automaton drop assignments this map cannot produce (`loc0 & !rad0` is `loc0` where the
+    /// goal is below the threshold, as validity makes every goal).
+    pub map_constraints: bool,
 }
 
 impl Default for FalloutConfig {
@@ -60,6 +65,7 @@ impl Default for FalloutConfig {
             amplitude: (0.4, 1.0),
             truncate: 2.5,
             max_redraws: 2000,
+            map_constraints: false,
         }
     }
 }
@@ -357,7 +363,7 @@ impl Env for FalloutWorld {
         // The agent is in one cell.
         let locs: Vec<Proposition> = props.iter().filter(|p| p.name == "loc").cloned().collect();
         if locs.len() >= 2 {
-            out.push(Constraint::Exclusive(locs));
+            out.push(Constraint::Exclusive(locs.clone()));
         }
         // Exceeding a higher threshold exceeds every lower one.
         let mut rads: Vec<(f64, &Proposition)> = props
@@ -368,6 +374,20 @@ impl Env for FalloutWorld {
         for w in rads.windows(2) {
             if w[1].0 > w[0].0 {
                 out.push(Constraint::Implies(w[1].1.clone(), w[0].1.clone()));
+            }
+        }
+        if self.cfg.map_constraints {
+            // In cell c, rad(t) holds iff the map's intensity there exceeds t, as `probe` has it.
+            for l in &locs {
+                let Some(cell) = loc_cell(l) else { continue };
+                for &(t, r) in &rads {
+                    out.push(if self.rad[cell] > t as f32 {
+                        Constraint::Implies(l.clone(), r.clone())
+                    } else {
+                        let both = [l, r].map(|p| BoolFormula::Prop(p.clone()));
+                        Constraint::Formula(BoolFormula::Not(Box::new(BoolFormula::and(both))))
+                    });
+                }
             }
         }
         out

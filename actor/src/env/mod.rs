@@ -231,7 +231,8 @@ pub trait Env {
         self.probe(&self.compile(p))
     }
     /// Sound alphabet constraints for a formula over `props`: facts every reachable state
-    /// satisfies, in any configuration this environment draws.
+    /// satisfies until the next reset (FalloutWorld's map facts hold for the current map only,
+    /// so an automaton built with them belongs to this episode).
     fn constraints(&self, props: &[Proposition]) -> Vec<Constraint>;
     fn raw_state(&self) -> RawState;
 }
@@ -245,6 +246,10 @@ pub struct EnvConfig {
     /// Episode step cap, if not the environment's default (1000, or 300 for FalloutWorld).
     #[serde(default)]
     pub max_steps: Option<usize>,
+    /// FalloutWorld: add the current map's facts to the alphabet constraints (which `loc`
+    /// cells lie above which `rad` thresholds; [`FalloutConfig::map_constraints`]).
+    #[serde(default)]
+    pub map_constraints: bool,
 }
 
 impl EnvConfig {
@@ -253,6 +258,7 @@ impl EnvConfig {
             kind,
             props: PropSetConfig::default(),
             max_steps: None,
+            map_constraints: false,
         }
     }
 
@@ -282,7 +288,13 @@ impl AnyEnv {
             EnvKind::RgbZone => AnyEnv::RgbZone(RgbZoneEnv::new(RgbZoneConfig::default(), props)),
             EnvKind::Xyz => AnyEnv::Xyz(XyzEnv::new(XyzConfig::default(), props)),
             EnvKind::Xyxy => AnyEnv::Xyxy(XyxyEnv::new(XyxyConfig::default(), props)),
-            EnvKind::Fallout => AnyEnv::Fallout(FalloutWorld::new(FalloutConfig::default(), props)),
+            EnvKind::Fallout => AnyEnv::Fallout(FalloutWorld::new(
+                FalloutConfig {
+                    map_constraints: config.map_constraints,
+                    ..FalloutConfig::default()
+                },
+                props,
+            )),
         }
     }
 
