@@ -55,6 +55,20 @@ pub trait SequenceSource {
 /// Sequences computed in-process.
 pub struct LocalSequences;
 
+/// The candidates of `ldba`'s reach-avoid sequences from `state`, with the default options.
+pub fn local_candidates(ldba: &mut Ldba, state: usize) -> Vec<Candidate> {
+    sequences(ldba, state, &SequenceOptions::default())
+        .into_iter()
+        .map(|s| Candidate {
+            epsilon_target: match s.transitions.first() {
+                Some(Transition::Epsilon { to }) => Some(*to),
+                _ => None,
+            },
+            sequence: s.sequence,
+        })
+        .collect()
+}
+
 impl SequenceSource for LocalSequences {
     fn sequences(
         &mut self,
@@ -62,16 +76,7 @@ impl SequenceSource for LocalSequences {
         ldba: &mut Ldba,
         state: usize,
     ) -> Result<Vec<Candidate>, String> {
-        Ok(sequences(ldba, state, &SequenceOptions::default())
-            .into_iter()
-            .map(|s| Candidate {
-                epsilon_target: match s.transitions.first() {
-                    Some(Transition::Epsilon { to }) => Some(*to),
-                    _ => None,
-                },
-                sequence: s.sequence,
-            })
-            .collect())
+        Ok(local_candidates(ldba, state))
     }
 }
 

@@ -212,6 +212,33 @@ proptest! {
     }
 }
 
+/// A formula mentioning every proposition of `props`, translated under `constraints`, and
+/// the position in `props` of each of the automaton's atoms.
+fn translate_all(
+    props: &[Proposition],
+    constraints: Vec<proto::Constraint>,
+) -> (automaton_service::Ldba, Vec<usize>) {
+    let f = props
+        .iter()
+        .map(|p| format!("F {p}"))
+        .collect::<Vec<_>>()
+        .join(" | ");
+    let ldba = translate(
+        &f,
+        &Options {
+            constraints,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    let order = ldba
+        .atoms
+        .iter()
+        .map(|a| props.iter().position(|p| p == a).unwrap())
+        .collect();
+    (ldba, order)
+}
+
 /// Random-walks each environment and checks that every assignment over a task's propositions
 /// satisfies the environment's constraints (the automaton's `allowed`).
 #[test]
@@ -226,25 +253,7 @@ fn constraints_are_sound() {
             cur.set_stage(episode % 7);
             let task = cur.sample(&mut env);
             let props = task.propositions().to_vec();
-            // A formula mentioning every proposition, translated under the constraints.
-            let f = props
-                .iter()
-                .map(|p| format!("F {p}"))
-                .collect::<Vec<_>>()
-                .join(" | ");
-            let ldba = translate(
-                &f,
-                &Options {
-                    constraints: env.constraints(&props),
-                    ..Options::default()
-                },
-            )
-            .unwrap();
-            let order: Vec<usize> = ldba
-                .atoms
-                .iter()
-                .map(|a| props.iter().position(|p| p == a).unwrap())
-                .collect();
+            let (ldba, order) = translate_all(&props, env.constraints(&props));
             let mut obs = vec![0.0; env.obs_shape().len()];
             env.write_obs(&mut obs);
             let width = env.action_space().width();
@@ -321,24 +330,7 @@ fn map_constraints_are_exact_on_the_map() {
             .collect();
         props.dedup();
         props.extend(tols.iter().map(|&t| prop("rad", &[t])));
-        let f = props
-            .iter()
-            .map(|p| format!("F {p}"))
-            .collect::<Vec<_>>()
-            .join(" | ");
-        let ldba = translate(
-            &f,
-            &Options {
-                constraints: w.constraints(&props),
-                ..Options::default()
-            },
-        )
-        .unwrap();
-        let order: Vec<usize> = ldba
-            .atoms
-            .iter()
-            .map(|a| props.iter().position(|p| p == a).unwrap())
-            .collect();
+        let (ldba, order) = translate_all(&props, w.constraints(&props));
         for c in 0..CELLS {
             w.set_agent(c);
             let truth: Vec<bool> = order.iter().map(|&i| w.holds(&props[i])).collect();

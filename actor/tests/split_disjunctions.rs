@@ -3,9 +3,8 @@
 //! refinement changes the first reach alone, on every assignment its reach implies the
 //! original's, and the refinements together cover it.
 
-use actor::evaluate::{Candidate, MAX_SPLIT, first_reach_refinements, split_first_reach};
-use automaton_service::sequences::Transition;
-use automaton_service::{Options, SequenceOptions, sequences, translate};
+use actor::evaluate::{MAX_SPLIT, first_reach_refinements, local_candidates, split_first_reach};
+use automaton_service::{Options, translate};
 use proto::specs::paper_specs;
 use proto::{BoolFormula, Proposition};
 
@@ -17,16 +16,7 @@ fn refinements_refine_the_first_reach_and_cover_it() {
         let mut ldba = translate(&spec.formula, &Options::default()).unwrap();
         let n = ldba.atoms.len();
         for q in 0..ldba.num_states() {
-            let candidates: Vec<Candidate> = sequences(&mut ldba, q, &SequenceOptions::default())
-                .into_iter()
-                .map(|s| Candidate {
-                    epsilon_target: match s.transitions.first() {
-                        Some(Transition::Epsilon { to }) => Some(*to),
-                        _ => None,
-                    },
-                    sequence: s.sequence,
-                })
-                .collect();
+            let candidates = local_candidates(&mut ldba, q);
             let mut expected = Vec::new();
             for c in &candidates {
                 let refined = first_reach_refinements(c);
