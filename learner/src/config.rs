@@ -446,6 +446,13 @@ mod tests {
         );
         let mut wide = read("fallout-cpu-local-wide.toml");
         let mut discounted = read("fallout-cpu-local-wide-g098.toml");
+        let mut entropic = read("fallout-cpu-local-wide-g098-ent003.toml");
+        assert_eq!(entropic.ppo.ent_coef, 0.03);
+        entropic.ppo.ent_coef = discounted.ppo.ent_coef;
+        assert_eq!(
+            entropic, discounted,
+            "fallout-cpu-local-wide-g098-ent003.toml"
+        );
         assert_eq!(discounted.ppo.gamma, 0.98);
         discounted.ppo.gamma = wide.ppo.gamma;
         assert_eq!(discounted, wide, "fallout-cpu-local-wide-g098.toml");
