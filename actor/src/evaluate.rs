@@ -461,9 +461,19 @@ pub fn evaluate(
     result
 }
 
+/// The planning rules beyond the paper's that an evaluation follows (both off: the paper's).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EvalRules {
+    /// FalloutWorld's map facts in the alphabet constraints ([`EnvConfig::map_constraints`]).
+    pub map_constraints: bool,
+    /// First reaches split into their cubes ([`EvalOptions::split_disjunctions`]).
+    pub split_disjunctions: bool,
+}
+
 /// The training-time learning curve of the paper: mean success and episode length over the
 /// environment's reach-avoid templates, sampling actions from the policy, on `env`'s
-/// propositions and, with `unseen`, on the unseen set as well. `None` without templates.
+/// propositions and, with `unseen`, on the unseen set as well, under `rules`. `None` without
+/// templates.
 pub fn reach_avoid_summary(
     env: &EnvConfig,
     policy: &mut InferencePolicy,
@@ -471,18 +481,21 @@ pub fn reach_avoid_summary(
     episodes: usize,
     seed: u64,
     unseen: bool,
+    rules: EvalRules,
 ) -> Option<EvalSummary> {
     let mut on = |env: &EnvConfig| -> Option<(f64, f64)> {
+        let mut env = env.clone();
+        env.map_constraints |= rules.map_constraints;
         let opts = EvalOptions {
-            env: env.clone(),
+            env,
             episodes,
             parallel: episodes.clamp(1, 128),
             seed,
             deterministic: false,
             trace_first: false,
-            split_disjunctions: false,
+            split_disjunctions: rules.split_disjunctions,
         };
-        let results: Vec<SpecResult> = templates_for(env.kind)
+        let results: Vec<SpecResult> = templates_for(opts.env.kind)
             .filter(|t| t.kind == SpecKind::ReachAvoid)
             .map(|t| evaluate(t, policy, source, &opts))
             .collect();

@@ -159,6 +159,14 @@ enum Command {
         /// Those evaluations also run on the unseen propositions.
         #[arg(long)]
         eval_unseen: bool,
+        /// Those evaluations give FalloutWorld's automata the map's facts (`learner eval
+        /// --map-constraints`; not the paper's rule).
+        #[arg(long)]
+        eval_map_constraints: bool,
+        /// Those evaluations split disjunctive first reaches (`learner eval
+        /// --split-disjunctions`; not the paper's rule).
+        #[arg(long)]
+        eval_split_disjunctions: bool,
         /// RGBZoneEnv: collect on the N × N × N colour grid (`learner serve --rgb-grid N`).
         #[arg(long, value_name = "N", value_parser = rgb_grid_side)]
         rgb_grid: Option<usize>,
@@ -256,6 +264,8 @@ fn run(cli: Cli) -> Result<(), String> {
             pipelined,
             eval_episodes,
             eval_unseen,
+            eval_map_constraints,
+            eval_split_disjunctions,
             rgb_grid,
             curriculum,
         } => {
@@ -294,6 +304,10 @@ fn run(cli: Cli) -> Result<(), String> {
                 },
                 eval_episodes,
                 eval_unseen,
+                eval_rules: actor::evaluate::EvalRules {
+                    map_constraints: eval_map_constraints,
+                    split_disjunctions: eval_split_disjunctions,
+                },
             };
             serve(&connect, cfg)
         }

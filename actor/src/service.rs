@@ -53,6 +53,8 @@ pub struct ActorConfig {
     pub eval_episodes: usize,
     /// Those evaluations also run on the unseen propositions.
     pub eval_unseen: bool,
+    /// The planning rules those evaluations follow beyond the paper's.
+    pub eval_rules: crate::evaluate::EvalRules,
 }
 
 /// Which weights an actor's next batch is collected with; the learner must pace its updates
@@ -521,6 +523,7 @@ pub fn run_actor(
                 cfg.eval_episodes,
                 cfg.seed ^ batch.policy_version,
                 cfg.eval_unseen,
+                cfg.eval_rules,
             );
         }
         batch.weights_refused = inbox.refused.borrow().clone();

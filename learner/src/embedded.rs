@@ -35,6 +35,8 @@ pub struct TrainOptions {
     pub eval_episodes: usize,
     /// Those evaluations also run on the unseen propositions (the paper's Figure 3).
     pub eval_unseen: bool,
+    /// The planning rules those evaluations follow beyond the paper's.
+    pub eval_rules: actor::evaluate::EvalRules,
     /// RGBZoneEnv: train on the `n × n × n` colour grid (`actor::propsets::rgb_grid`) instead
     /// of 11³, the number-of-propositions ablation; unseen is its interleaved grid.
     pub rgb_grid: Option<usize>,
@@ -79,6 +81,7 @@ pub fn actor_config(opts: &TrainOptions, curriculum: &CurriculumConfig, a: usize
         },
         eval_episodes: opts.eval_episodes,
         eval_unseen: opts.eval_unseen,
+        eval_rules: opts.eval_rules,
     }
 }
 

@@ -89,6 +89,14 @@ struct RunArgs {
     /// `eval_success_unseen`, `eval_length_unseen`).
     #[arg(long)]
     eval_unseen: bool,
+    /// Those evaluations give FalloutWorld's automata the map's facts (as `learner eval
+    /// --map-constraints`; not the paper's rule). Curves and `best.safetensors` follow them.
+    #[arg(long)]
+    eval_map_constraints: bool,
+    /// Those evaluations split disjunctive first reaches (as `learner eval
+    /// --split-disjunctions`; not the paper's rule).
+    #[arg(long)]
+    eval_split_disjunctions: bool,
     /// RGBZoneEnv: train on the N × N × N colour grid (2–21) instead of the paper's 11³ (the
     /// number-of-propositions ablation); the unseen set is the grid interleaved within it.
     #[arg(long, value_name = "N")]
@@ -147,6 +155,10 @@ impl RunArgs {
             eval_every: self.eval_every,
             eval_episodes: self.eval_episodes,
             eval_unseen: self.eval_unseen,
+            eval_rules: actor::evaluate::EvalRules {
+                map_constraints: self.eval_map_constraints,
+                split_disjunctions: self.eval_split_disjunctions,
+            },
             rgb_grid: self.rgb_grid,
         })
     }

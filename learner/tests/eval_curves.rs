@@ -1,10 +1,16 @@
 //! The in-training evaluation (the paper's evaluation curves): `reach_avoid_summary` against
-//! the templates evaluated one by one, on the training and the unseen propositions.
+//! the templates evaluated one by one, on the training and the unseen propositions, with the
+//! paper's planning rule and with both of ours.
 
-use actor::evaluate::{EvalOptions, LocalSequences, evaluate, reach_avoid_summary};
+use actor::evaluate::{
+    Candidate, EvalOptions, EvalRules, LocalSequences, SequenceSource, evaluate,
+    reach_avoid_summary,
+};
+use actor::tasks::Instance;
 use actor::tasks::SpecKind;
 use actor::tasks::templates::templates_for;
 use actor::{EnvKind, PropSetKind};
+use automaton_service::Ldba;
 use policy::config::Method;
 use policy::inference::InferencePolicy;
 
@@ -14,13 +20,53 @@ fn summary_is_the_templates_mean_success_and_length_on_both_sets() {
     let mut env = learner::embedded::env_config(EnvKind::Fallout, PropSetKind::Train, 1);
     env.max_steps = Some(60);
     let (episodes, seed) = (6, 11);
+    let both = EvalRules {
+        map_constraints: true,
+        split_disjunctions: true,
+    };
+    let paper = check(&net, &env, episodes, seed, EvalRules::default());
+    let ours = check(&net, &env, episodes, seed, both);
+    // The map's facts reached the automata: every FalloutWorld reach-avoid template names
+    // cells and thresholds, so each instance carries more constraints.
+    assert!(
+        ours > paper,
+        "{ours} constraints with the map's facts, {paper} without"
+    );
+}
+
+/// `LocalSequences`, counting the alphabet constraints of the instances it is asked about.
+struct Counting(usize);
+
+impl SequenceSource for Counting {
+    fn sequences(
+        &mut self,
+        instance: &Instance,
+        ldba: &mut Ldba,
+        state: usize,
+    ) -> Result<Vec<Candidate>, String> {
+        self.0 += instance.constraints.len();
+        LocalSequences.sequences(instance, ldba, state)
+    }
+}
+
+/// Checks the summary under `rules` against the templates evaluated one by one; returns how
+/// many alphabet constraints the summary's instances carried.
+fn check(
+    net: &policy::NetConfig,
+    env: &actor::EnvConfig,
+    episodes: usize,
+    seed: u64,
+    rules: EvalRules,
+) -> usize {
     let mut policy = InferencePolicy::new(net.clone(), 5);
-    let summary = reach_avoid_summary(&env, &mut policy, &mut LocalSequences, episodes, seed, true)
+    let mut counting = Counting(0);
+    let summary = reach_avoid_summary(env, &mut policy, &mut counting, episodes, seed, true, rules)
         .expect("FalloutWorld has reach-avoid templates");
 
     let direct = |kind: PropSetKind| -> (f64, f64) {
         let mut env = env.clone();
         env.props.kind = kind;
+        env.map_constraints = rules.map_constraints;
         let opts = EvalOptions {
             env,
             episodes,
@@ -28,7 +74,7 @@ fn summary_is_the_templates_mean_success_and_length_on_both_sets() {
             seed,
             deterministic: false,
             trace_first: false,
-            split_disjunctions: false,
+            split_disjunctions: rules.split_disjunctions,
         };
         let mut policy = InferencePolicy::new(net.clone(), 5);
         let results: Vec<_> = templates_for(EnvKind::Fallout)
@@ -62,16 +108,18 @@ fn summary_is_the_templates_mean_success_and_length_on_both_sets() {
     summary.validate().expect("a valid summary");
 
     // Without `unseen`, the training figures alone, the same.
-    let mut policy = InferencePolicy::new(net, 5);
+    let mut policy = InferencePolicy::new(net.clone(), 5);
     let only = reach_avoid_summary(
-        &env,
+        env,
         &mut policy,
         &mut LocalSequences,
         episodes,
         seed,
         false,
+        rules,
     )
     .unwrap();
     assert_eq!((only.success, only.length), (success, length));
     assert_eq!((only.unseen_success, only.unseen_length), (None, None));
+    counting.0
 }

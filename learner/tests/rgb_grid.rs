@@ -37,6 +37,7 @@ fn options(out: &std::path::Path, grid: Option<usize>, resume: bool) -> TrainOpt
         eval_every: 0,
         eval_episodes: 0,
         eval_unseen: false,
+        eval_rules: Default::default(),
         rgb_grid: grid,
     }
 }

@@ -75,6 +75,7 @@ pub fn xyz_run(out: &Path, seed: u64, config: TrainConfig, resume: bool) -> Trai
         eval_every: 0,
         eval_episodes: 0,
         eval_unseen: false,
+        eval_rules: Default::default(),
         rgb_grid: None,
     }
 }
