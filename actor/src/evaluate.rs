@@ -266,8 +266,16 @@ fn plan(
         let slot = &mut slots[i];
         let state = ltl_ref(&slot.task).state();
         match best.get(&i) {
-            Some(&(k, _)) => {
+            Some(&(k, v)) => {
                 let s = slot.plans[&state][k].clone();
+                // Why an episode went where it went: `RUST_LOG=actor::evaluate=debug`.
+                tracing::debug!(
+                    "{} at state {state}: {} of {} sequences, value {v:.3}: {}",
+                    slot.instance.formula,
+                    k + 1,
+                    slot.plans[&state].len(),
+                    s.sequence
+                );
                 ltl(&mut slot.task).set_epsilon_target(s.epsilon_target);
                 slot.context.sequence = s.sequence.clone();
                 slot.chosen = Some(s);
