@@ -12,6 +12,11 @@
 //! reach is a disjunction is offered with each of its DNF cubes as the first reach as well
 //! ([`first_reach_refinements`]), so the critic picks which goal of a choice to head for.
 //!
+//! With [`EvalOptions::trained_reaches`] (not the paper's rule either) the critic chooses among
+//! the candidates whose every reach the curriculum trains ([`reaches_trained`]), where any is:
+//! its value for a goal never set in training (FalloutWorld's "enter the radiation") is an
+//! extrapolation.
+//!
 //! Finite specifications succeed at their first accepting transition; infinite ones count
 //! accepting visits to the step limit. Entering the sink is a violation.
 
@@ -24,7 +29,8 @@ use rand_chacha::ChaCha8Rng;
 use rustc_hash::FxHashMap;
 use serde::{Deserialize, Serialize};
 
-use crate::env::{AnyEnv, Env, EnvConfig, EnvRng, Probe, RawState};
+use crate::curriculum::sampler::reaches_literal;
+use crate::env::{AnyEnv, Env, EnvConfig, EnvKind, EnvRng, Probe, RawState};
 use crate::propsets::PropSetKind;
 use crate::random_episodes::EpisodeTrace;
 use crate::tasks::templates::templates_for;
@@ -96,6 +102,9 @@ pub struct EvalOptions {
     /// Offer each DNF cube of a candidate's first reach as a candidate of its own
     /// ([`first_reach_refinements`]); the paper chooses among the automaton's sequences only.
     pub split_disjunctions: bool,
+    /// Choose among the candidates whose reaches the curriculum trains, where any is
+    /// ([`trained_candidates`]); the paper chooses among all.
+    pub trained_reaches: bool,
 }
 
 /// The most alternatives a first reach is split into; a reach with more cubes stays whole.
@@ -110,6 +119,38 @@ pub fn split_first_reach(candidates: Vec<Candidate>) -> Vec<Candidate> {
         out.extend(refined);
     }
     out
+}
+
+/// Whether every reach of `c` is one the curriculum trains on `env`: ε, or a formula with a
+/// DNF cube whose literals all occur in the curriculum's reaches
+/// ([`sampler::reaches_literal`](crate::curriculum::sampler::reaches_literal)). A reach with
+/// more than [`MAX_SPLIT`] cubes counts as trained (no verdict is cheap there).
+pub fn reaches_trained(c: &Candidate, env: EnvKind) -> bool {
+    c.sequence.steps.iter().all(|step| {
+        if step.reach.is_epsilon() {
+            return true;
+        }
+        match step.reach.cube_literals(MAX_SPLIT) {
+            Some(cubes) => cubes.iter().any(|cube| {
+                cube.iter()
+                    .all(|(p, positive)| reaches_literal(env, p, *positive))
+            }),
+            None => true,
+        }
+    })
+}
+
+/// The candidates whose reaches the curriculum trains ([`reaches_trained`]), in order, or all
+/// of them when none is (a formula that can only be met by an untrained goal keeps its plans).
+pub fn trained_candidates(candidates: Vec<Candidate>, env: EnvKind) -> Vec<Candidate> {
+    if candidates.iter().any(|c| reaches_trained(c, env)) {
+        candidates
+            .into_iter()
+            .filter(|c| reaches_trained(c, env))
+            .collect()
+    } else {
+        candidates
+    }
 }
 
 /// When the first step's reach has two to [`MAX_SPLIT`] cubes in disjunctive normal form
@@ -214,7 +255,7 @@ fn plan(
     source: &mut dyn SequenceSource,
     slots: &mut [Slot],
     need: &[usize],
-    split: bool,
+    opts: &EvalOptions,
 ) {
     let mut obs = Vec::new();
     let mut contexts: Vec<Context> = Vec::new();
@@ -234,7 +275,16 @@ fn plan(
                     Vec::new()
                 }
             };
-            let seqs = if split { split_first_reach(seqs) } else { seqs };
+            let seqs = if opts.split_disjunctions {
+                split_first_reach(seqs)
+            } else {
+                seqs
+            };
+            let seqs = if opts.trained_reaches {
+                trained_candidates(seqs, opts.env.kind)
+            } else {
+                seqs
+            };
             slot.plans.insert(state, seqs);
         }
         for (k, s) in slot.plans[&state].iter().enumerate() {
@@ -364,7 +414,7 @@ pub fn evaluate(
     let mut need: Vec<usize> = (0..slots.len()).collect();
     let mut actions = vec![0f32; slots.len() * width];
     while !slots.is_empty() {
-        plan(policy, source, &mut slots, &need, opts.split_disjunctions);
+        plan(policy, source, &mut slots, &need, opts);
         need.clear();
         let allowed: Vec<bool> = slots.iter().map(Slot::epsilon_allowed).collect();
         let obs: Vec<f32> = slots.iter().flat_map(|s| s.obs.iter().copied()).collect();
@@ -469,13 +519,16 @@ pub fn evaluate(
     result
 }
 
-/// The planning rules beyond the paper's that an evaluation follows (both off: the paper's).
+/// The planning rules beyond the paper's that an evaluation follows (all off: the paper's).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct EvalRules {
     /// FalloutWorld's map facts in the alphabet constraints ([`EnvConfig::map_constraints`]).
     pub map_constraints: bool,
     /// First reaches split into their cubes ([`EvalOptions::split_disjunctions`]).
     pub split_disjunctions: bool,
+    /// Plans among the candidates whose reaches the curriculum trains
+    /// ([`EvalOptions::trained_reaches`]).
+    pub trained_reaches: bool,
 }
 
 /// The training-time learning curve of the paper: mean success and episode length over the
@@ -502,6 +555,7 @@ pub fn reach_avoid_summary(
             deterministic: false,
             trace_first: false,
             split_disjunctions: rules.split_disjunctions,
+            trained_reaches: rules.trained_reaches,
         };
         let results: Vec<SpecResult> = templates_for(opts.env.kind)
             .filter(|t| t.kind == SpecKind::ReachAvoid)

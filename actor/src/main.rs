@@ -167,6 +167,10 @@ enum Command {
         /// --split-disjunctions`; not the paper's rule).
         #[arg(long)]
         eval_split_disjunctions: bool,
+        /// Those evaluations plan among the sequences whose reaches the curriculum trains
+        /// (`learner eval --trained-reaches`; not the paper's rule).
+        #[arg(long)]
+        eval_trained_reaches: bool,
         /// RGBZoneEnv: collect on the N × N × N colour grid (`learner serve --rgb-grid N`).
         #[arg(long, value_name = "N", value_parser = rgb_grid_side)]
         rgb_grid: Option<usize>,
@@ -266,6 +270,7 @@ fn run(cli: Cli) -> Result<(), String> {
             eval_unseen,
             eval_map_constraints,
             eval_split_disjunctions,
+            eval_trained_reaches,
             rgb_grid,
             curriculum,
         } => {
@@ -307,6 +312,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 eval_rules: actor::evaluate::EvalRules {
                     map_constraints: eval_map_constraints,
                     split_disjunctions: eval_split_disjunctions,
+                    trained_reaches: eval_trained_reaches,
                 },
             };
             serve(&connect, cfg)

@@ -32,6 +32,9 @@ pub struct EvalRequest<'a> {
     /// Offer each disjunct of a first reach as a sequence of its own (not the paper's rule;
     /// [`actor::evaluate::split_first_reach`]).
     pub split_disjunctions: bool,
+    /// Plan among the candidates whose reaches the curriculum trains
+    /// (`EvalOptions::trained_reaches`; not the paper's rule).
+    pub trained_reaches: bool,
     /// FalloutWorld: the map's facts in the alphabet constraints (not the paper's rule;
     /// [`actor::env::fallout::FalloutConfig::map_constraints`]).
     pub map_constraints: bool,
@@ -90,6 +93,7 @@ pub fn evaluate_templates(
         deterministic: req.deterministic,
         trace_first: render.is_some(),
         split_disjunctions: req.split_disjunctions,
+        trained_reaches: req.trained_reaches,
     };
     let mut out = Vec::new();
     for t in templates {

@@ -97,6 +97,10 @@ struct RunArgs {
     /// --split-disjunctions`; not the paper's rule).
     #[arg(long)]
     eval_split_disjunctions: bool,
+    /// Those evaluations plan among the sequences whose reaches the curriculum trains (as
+    /// `learner eval --trained-reaches`; not the paper's rule).
+    #[arg(long)]
+    eval_trained_reaches: bool,
     /// RGBZoneEnv: train on the N × N × N colour grid (2–21) instead of the paper's 11³ (the
     /// number-of-propositions ablation); the unseen set is the grid interleaved within it.
     #[arg(long, value_name = "N")]
@@ -158,6 +162,7 @@ impl RunArgs {
             eval_rules: actor::evaluate::EvalRules {
                 map_constraints: self.eval_map_constraints,
                 split_disjunctions: self.eval_split_disjunctions,
+                trained_reaches: self.eval_trained_reaches,
             },
             rgb_grid: self.rgb_grid,
         })
@@ -244,6 +249,12 @@ enum Command {
         /// chooses among the automaton's sequences only; written to `eval-KIND…-split.json`).
         #[arg(long)]
         split_disjunctions: bool,
+        /// Choose among the sequences whose every reach is of a kind the curriculum trains,
+        /// where any is: FalloutWorld's plans that first enter the radiation are set aside,
+        /// since the critic's value for that untrained goal is an extrapolation (not the
+        /// paper's rule; `eval-KIND…-trained.json`).
+        #[arg(long)]
+        trained_reaches: bool,
         /// FalloutWorld: give the automaton the map's facts (which goal cells lie above which
         /// radiation thresholds), so that it drops assignments the map cannot produce and
         /// `loc0 & !rad0` becomes `loc0` (not the paper's rule; `eval-KIND…-map.json`).
@@ -389,6 +400,7 @@ fn run(cli: Cli) -> Result<(), String> {
             deterministic,
             split_disjunctions,
             map_constraints,
+            trained_reaches,
             seed,
             weights,
             out,
@@ -425,6 +437,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 deterministic,
                 split_disjunctions,
                 map_constraints,
+                trained_reaches,
                 render: render_dir.as_deref(),
                 rgb_grid,
             };
@@ -453,6 +466,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 deterministic,
                 split: split_disjunctions,
                 map: map_constraints,
+                trained: trained_reaches,
             };
             let file = out.join(report::eval_file_name(name, &which));
             std::fs::write(&file, json).map_err(|e| format!("writing {}: {e}", file.display()))?;
@@ -511,8 +525,7 @@ fn run(cli: Cli) -> Result<(), String> {
                         unseen,
                         weights,
                         deterministic,
-                        split: false,
-                        map: false,
+                        ..report::Which::default()
                     },
                 });
             }

@@ -30,6 +30,9 @@ pub struct Which {
     /// FalloutWorld's map facts in the alphabet constraints (`learner eval
     /// --map-constraints`).
     pub map: bool,
+    /// Plans among sequences whose reaches the curriculum trains (`learner eval
+    /// --trained-reaches`).
+    pub trained: bool,
 }
 
 impl Default for Which {
@@ -40,6 +43,7 @@ impl Default for Which {
             deterministic: false,
             split: false,
             map: false,
+            trained: false,
         }
     }
 }
@@ -48,7 +52,8 @@ impl Default for Which {
 /// for the final (latest) weights on the training propositions, sampling actions; with
 /// `-unseen` for unseen propositions, `-best` (or `-STEM` for a weights file) for other weights,
 /// `-deterministic` for mean actions, `-split` for disjunctions split into their disjuncts and
-/// `-map` for FalloutWorld's map facts in the constraints.
+/// `-map` for FalloutWorld's map facts in the constraints, `-trained` for plans among trained
+/// reaches.
 /// `kind` is `reach_avoid`, `finite`, `infinite` or `custom`.
 pub fn eval_file_name(kind: &str, which: &Which) -> String {
     let weights = match which.weights.as_str() {
@@ -62,7 +67,7 @@ pub fn eval_file_name(kind: &str, which: &Which) -> String {
         ),
     };
     format!(
-        "eval-{kind}{}{weights}{}{}{}.json",
+        "eval-{kind}{}{weights}{}{}{}{}.json",
         if which.unseen { "-unseen" } else { "" },
         if which.deterministic {
             "-deterministic"
@@ -70,7 +75,8 @@ pub fn eval_file_name(kind: &str, which: &Which) -> String {
             ""
         },
         if which.split { "-split" } else { "" },
-        if which.map { "-map" } else { "" }
+        if which.map { "-map" } else { "" },
+        if which.trained { "-trained" } else { "" }
     )
 }
 
@@ -92,11 +98,11 @@ pub struct Group {
 }
 
 impl Group {
-    /// Parses `LABEL=DIR[,DIR…][@unseen][@best][@deterministic][@split][@map]` (the `--group` argument).
+    /// Parses `LABEL=DIR[,DIR…][@unseen][@best][@deterministic][@split][@map][@trained]` (the `--group` argument).
     pub fn parse(arg: &str) -> Result<Group, String> {
         let (label, rest) = arg.split_once('=').ok_or_else(|| {
             format!(
-                "group '{arg}': expected LABEL=DIR[,DIR…][@unseen][@best][@deterministic][@split][@map]"
+                "group '{arg}': expected LABEL=DIR[,DIR…][@unseen][@best][@deterministic][@split][@map][@trained]"
             )
         })?;
         let label = label.trim();
@@ -113,10 +119,11 @@ impl Group {
                 "deterministic" => which.deterministic = true,
                 "split" => which.split = true,
                 "map" => which.map = true,
+                "trained" => which.trained = true,
                 other => {
                     return Err(format!(
                         "group '{label}': unknown modifier '@{other}' (use @unseen, @best, \
-                         @deterministic, @split, @map)"
+                         @deterministic, @split, @map, @trained)"
                     ));
                 }
             }
@@ -783,6 +790,12 @@ mod tests {
         assert_eq!(
             eval_file_name("custom", &split.which),
             "eval-custom-unseen-split-map.json"
+        );
+        let trained = Group::parse("A=x@unseen@split@map@trained").unwrap();
+        assert!(trained.which.trained && !split.which.trained);
+        assert_eq!(
+            eval_file_name("finite", &trained.which),
+            "eval-finite-unseen-split-map-trained.json"
         );
         let file = Which {
             weights: "runs/x/ckpt-40.safetensors".into(),

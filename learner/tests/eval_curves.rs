@@ -1,6 +1,6 @@
 //! The in-training evaluation (the paper's evaluation curves): `reach_avoid_summary` against
 //! the templates evaluated one by one, on the training and the unseen propositions, with the
-//! paper's planning rule and with both of ours.
+//! paper's planning rule and with all of ours.
 
 use actor::evaluate::{
     Candidate, EvalOptions, EvalRules, LocalSequences, SequenceSource, evaluate,
@@ -23,6 +23,7 @@ fn summary_is_the_templates_mean_success_and_length_on_both_sets() {
     let both = EvalRules {
         map_constraints: true,
         split_disjunctions: true,
+        trained_reaches: true,
     };
     let paper = check(&net, &env, episodes, seed, EvalRules::default());
     let ours = check(&net, &env, episodes, seed, both);
@@ -75,6 +76,7 @@ fn check(
             deterministic: false,
             trace_first: false,
             split_disjunctions: rules.split_disjunctions,
+            trained_reaches: rules.trained_reaches,
         };
         let mut policy = InferencePolicy::new(net.clone(), 5);
         let results: Vec<_> = templates_for(EnvKind::Fallout)

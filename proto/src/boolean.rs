@@ -112,6 +112,12 @@ impl BoolFormula {
         )
     }
 
+    /// The formula's disjunctive normal form as literals: each cube a list of `(proposition,
+    /// positive)`, `None` as for [`BoolFormula::cubes`].
+    pub fn cube_literals(&self, max: usize) -> Option<Vec<Vec<(Proposition, bool)>>> {
+        literal_cubes(self, true, max)
+    }
+
     /// Number of syntax-tree nodes, the size measure that formula minimisation reduces.
     pub fn size(&self) -> usize {
         match self {

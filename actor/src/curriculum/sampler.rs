@@ -22,7 +22,7 @@ use rand::seq::SliceRandom;
 
 use super::{RadStayShape, ReachAvoidShape, ReachStayShape, TaskShape};
 use crate::env::fallout::{self, FalloutWorld, reachable};
-use crate::env::{AnyEnv, EnvRng};
+use crate::env::{AnyEnv, EnvKind, EnvRng};
 use crate::propsets::sample_positions;
 use crate::tasks::SequenceSpec;
 
@@ -60,6 +60,15 @@ pub fn sample(shape: &TaskShape, env: &mut AnyEnv, rng: &mut EnvRng) -> Option<S
             )
         }
     }
+}
+
+/// Whether the curriculum's reaches (β⁺) on `env` ever hold the literal `p` (`positive`) or
+/// `¬p`: every sampler's reach is a disjunction of positive instances (XYXY's conjunctions
+/// too) and ε, but FalloutWorld's `rad` is only avoided, and reached negated in the radiation
+/// stay (`(¬rad, rad)`).
+pub fn reaches_literal(env: EnvKind, p: &Proposition, positive: bool) -> bool {
+    let rad = env == EnvKind::Fallout && p.predicate() == "rad";
+    positive != rad
 }
 
 fn or_of(props: impl IntoIterator<Item = Proposition>) -> BoolFormula {
