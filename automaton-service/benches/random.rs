@@ -5,7 +5,8 @@
 //! operator at equal priority, atoms at three times that), translates each and prints the total
 //! number of live states, the time per formula and the largest automata. Where Spot's
 //! `ltl2tgba` is on `PATH` (or named by `SPOT_LTL2TGBA`) it also runs `ltl2tgba -D -B` on the
-//! same formulae and prints the ratios; Spot is never needed to build or test.
+//! same formulae and prints the ratios, split by whether Spot's automaton is deterministic (ours
+//! are, but for ε-jumps: the policy follows one run); Spot is never needed to build or test.
 //! `RANDOM_SEED` picks another set; `RANDOM_CSV=FILE` writes one row per formula;
 //! `RANDOM_UNSIMPLIFIED=1` translates without the formula and state rewrites and
 //! `RANDOM_UNREDUCED=1` without the language-equivalence merges after the bisimulation and
@@ -29,11 +30,21 @@ fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
         .unwrap_or(default)
 }
 
-/// Spot's state counts for `ltl2tgba -D -B`, one per formula, or `None` without Spot.
-fn spot_sizes(texts: &[String]) -> Option<Vec<Option<usize>>> {
+/// One formula's automaton from Spot's `ltl2tgba -D -B`.
+#[derive(Clone, Copy)]
+struct Spot {
+    states: usize,
+    /// `-D` only prefers determinism: where no deterministic Büchi automaton is found, Spot's
+    /// uses letter-nondeterminism, which the policy's automata cannot (their only choices are
+    /// ε-jumps).
+    deterministic: bool,
+}
+
+/// Spot's automata for `ltl2tgba -D -B`, one per formula, or `None` without Spot.
+fn spot_sizes(texts: &[String]) -> Option<Vec<Option<Spot>>> {
     let program = std::env::var("SPOT_LTL2TGBA").unwrap_or_else(|_| "ltl2tgba".into());
     let mut child = Command::new(&program)
-        .args(["-D", "-B", "-F", "-", "--stats=%s"])
+        .args(["-D", "-B", "-F", "-", "--stats=%s %d"])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -43,9 +54,15 @@ fn spot_sizes(texts: &[String]) -> Option<Vec<Option<usize>>> {
     let input = texts.join("\n") + "\n";
     std::thread::spawn(move || stdin.write_all(input.as_bytes()));
     let out = child.wait_with_output().ok()?;
-    let sizes: Vec<Option<usize>> = String::from_utf8_lossy(&out.stdout)
+    let sizes: Vec<Option<Spot>> = String::from_utf8_lossy(&out.stdout)
         .lines()
-        .map(|l| l.trim().parse().ok())
+        .map(|l| {
+            let (states, det) = l.trim().split_once(' ')?;
+            Some(Spot {
+                states: states.parse().ok()?,
+                deterministic: det == "1",
+            })
+        })
         .collect();
     (sizes.len() == texts.len()).then_some(sizes)
 }
@@ -81,15 +98,16 @@ fn main() {
     let spot = spot_sizes(&texts);
 
     if let Ok(path) = std::env::var("RANDOM_CSV") {
-        let mut csv = String::from("formula,ours,spot_d_b,ms\n");
+        let mut csv = String::from("formula,ours,spot_d_b,spot_deterministic,ms\n");
         for i in 0..n {
             let cell = |x: Option<usize>| x.map(|s| s.to_string()).unwrap_or_default();
             let theirs = spot.as_ref().and_then(|s| s[i]);
             csv += &format!(
-                "\"{}\",{},{},{:.3}\n",
+                "\"{}\",{},{},{},{:.3}\n",
                 texts[i],
                 cell(ours[i]),
-                cell(theirs),
+                cell(theirs.map(|t| t.states)),
+                cell(theirs.map(|t| usize::from(t.deterministic))),
                 millis[i]
             );
         }
@@ -118,23 +136,36 @@ fn main() {
         println!("(Spot's ltl2tgba not found: no comparison)");
         return;
     };
-    let both: Vec<(usize, usize, usize)> = (0..n)
+    let both: Vec<(usize, usize, Spot)> = (0..n)
         .filter_map(|i| Some((i, ours[i]?, spot[i]?)))
         .collect();
-    let (mine, theirs): (usize, usize) = both
-        .iter()
-        .fold((0, 0), |(a, b), &(_, x, y)| (a + x, b + y));
-    let larger = both.iter().filter(|&&(_, x, y)| x > y).count();
-    let smaller = both.iter().filter(|&&(_, x, y)| x < y).count();
-    println!(
-        "against ltl2tgba -D -B on {} formulae: {mine} states vs {theirs} ({:.3}×); larger on {larger}, smaller on {smaller}",
-        both.len(),
-        mine as f64 / theirs.max(1) as f64
-    );
+    let summary = |rows: &[&(usize, usize, Spot)]| {
+        let (mine, theirs) = rows
+            .iter()
+            .fold((0, 0), |(a, b), &&(_, x, y)| (a + x, b + y.states));
+        let larger = rows.iter().filter(|&&&(_, x, y)| x > y.states).count();
+        let smaller = rows.iter().filter(|&&&(_, x, y)| x < y.states).count();
+        let twice = rows.iter().filter(|&&&(_, x, y)| x > 2 * y.states).count();
+        format!(
+            "{} formulae: {mine} states vs {theirs} ({:.3}×); larger on {larger}, smaller on {smaller}, more than 2× on {twice}",
+            rows.len(),
+            mine as f64 / theirs.max(1) as f64
+        )
+    };
+    let all: Vec<_> = both.iter().collect();
+    let (det, nondet): (Vec<_>, Vec<_>) = both.iter().partition(|r| r.2.deterministic);
+    println!("against ltl2tgba -D -B on {}", summary(&all));
+    println!("  where Spot's is deterministic, {}", summary(&det));
+    println!("  where Spot's is not, {}", summary(&nondet));
     let mut worst = both.clone();
-    worst.sort_by(|a, b| (b.1 * a.2).cmp(&(a.1 * b.2)));
+    worst.sort_by(|a, b| (b.1 * a.2.states).cmp(&(a.1 * b.2.states)));
     println!("worst ratios:");
     for &(i, x, y) in worst.iter().take(5) {
-        println!("  {x:>5} vs {y:>4}  {}", texts[i]);
+        let kind = if y.deterministic {
+            "deterministic"
+        } else {
+            "nondeterministic"
+        };
+        println!("  {x:>5} vs {:>4} ({kind})  {}", y.states, texts[i]);
     }
 }
