@@ -13,6 +13,10 @@
 //!   like for `W`, `R`, `M`);
 //! - `F`/`G` merging (Spot's `tl_simplifier` basics): `G a ∧ G b ≡ G (a ∧ b)`,
 //!   `F a ∨ F b ≡ F (a ∨ b)`, `F G a ∧ F G b ≡ F G (a ∧ b)`, `G F a ∨ G F b ≡ G F (a ∨ b)`;
+//! - universal and eventual operands (the same basics): `a M u ≡ u ∧ F a` and
+//!   `a W e ≡ e ∨ G a`, which leave the `G`/`F` shapes the portfolio reads; and in the
+//!   implication test, `u ⇒ X b` for a universal `u ⇒ b` (`u ≡ G u`) and `X a ⇒ e` for an
+//!   eventuality `e` with `a ⇒ e`;
 //! - `X` outermost (the same basics): `F X a ≡ X F a`, `G X a ≡ X G a`,
 //!   `X a ∘ X b ≡ X (a ∘ b)` for `∘` in `U W R M` (the arena keeps `X` inside `∧` and `∨`).
 //!
@@ -232,6 +236,10 @@ impl Simplifier<'_> {
                     TT
                 } else if self.universal(a) && self.universal(b) {
                     self.arena.or([a, b])
+                } else if self.eventual(b) {
+                    // a W e ≡ (a U e) ∨ G a ≡ e ∨ G a
+                    let g = self.at_node(&Node::Glob(a), &[a]);
+                    self.junction(&[b, g], false)
                 } else {
                     self.arena.weak_until(a, b)
                 }
@@ -259,6 +267,10 @@ impl Simplifier<'_> {
                     FF
                 } else if self.eventual(a) && self.eventual(b) {
                     self.arena.and([a, b])
+                } else if self.universal(b) {
+                    // a M u ≡ (a R u) ∧ F a ≡ u ∧ F a
+                    let f = self.at_node(&Node::Fin(a), &[a]);
+                    self.junction(&[b, f], true)
                 } else {
                     self.arena.strong_release(a, b)
                 }
@@ -472,6 +484,8 @@ impl Simplifier<'_> {
             Node::W(a, _) if self.universal(f) && self.implies(f, a) => return true,
             // f ⇒ ψ and f universal: f ⇒ G ψ ⇒ φ R ψ
             Node::R(_, b) if self.universal(f) && self.implies(f, b) => return true,
+            // f ⇒ ψ and f universal: f ≡ G f ⇒ X f ⇒ X ψ
+            Node::X(b) if self.universal(f) && self.implies(f, b) => return true,
             _ => {}
         }
         // Strengthening the left side: what f asserts at the first position.
@@ -482,8 +496,8 @@ impl Simplifier<'_> {
             Node::U(a, b) | Node::W(a, b) => self.implies(a, g) && self.implies(b, g),
             // φ R ψ and φ M ψ ⇒ ψ
             Node::R(_, b) | Node::M(_, b) if self.implies(b, g) => true,
-            // F φ ⇒ F g ≡ g when φ ⇒ g and g is eventual
-            Node::Fin(a) => self.eventual(g) && self.implies(a, g),
+            // F φ ⇒ F g ≡ g and X φ ⇒ F g ≡ g when φ ⇒ g and g is eventual
+            Node::Fin(a) | Node::X(a) => self.eventual(g) && self.implies(a, g),
             _ => false,
         }
     }

@@ -70,6 +70,11 @@ const SHAPES: &[&str] = &[
     "G {0} | ({1} W {0})",
     "({0} U {1}) | (({0} | {1}) U {1})",
     "G {0} & G ({0} | {1}) & F {1}",
+    // a universal conjunct implies its X; X of a disjunct implies an eventual one
+    "G {0} & X {0}",
+    "G {0} & X G ({1} U X {0})",
+    "F {0} | X {0}",
+    "F {0} | X X ({0} & {1})",
     // contradictions and tautologies
     "{0} & G !{0}",
     "F {0} & G !{0}",
@@ -91,7 +96,16 @@ const SHAPES: &[&str] = &[
 
 /// Rewrites to a normal form that is no smaller (`F X a ↦ X F a`): checked for their language
 /// like the shapes, but not for shrinking.
-const NORMALISATIONS: &[&str] = &["F X {0}", "G X {0}", "G X F X {0}"];
+const NORMALISATIONS: &[&str] = &[
+    "F X {0}",
+    "G X {0}",
+    "G X F X {0}",
+    // M of a universal, W of an eventuality: no smaller, but `G`/`F` the portfolio reads
+    "{0} M G {1}",
+    "{0} M (G {1} & F G {0})",
+    "{0} W F {1}",
+    "{0} W (F {1} | G F {0})",
+];
 
 fn same_language(f: &Ltl, words: &[Lasso]) -> Result<(), TestCaseError> {
     let props = common::props(3);
