@@ -10,14 +10,15 @@
 //! `RANDOM_SEED` picks another set; `RANDOM_CSV=FILE` writes one row per formula;
 //! `RANDOM_UNSIMPLIFIED=1` translates without the formula and state rewrites and
 //! `RANDOM_UNREDUCED=1` without the language-equivalence merges after the bisimulation and
-//! `RANDOM_NO_WEAK=1` with obligation formulae built by the general construction, for
-//! comparison.
+//! `RANDOM_NO_WEAK=1` with obligation formulae built by the general construction and
+//! `RANDOM_LAZY=never|always` with `F θ` started only eagerly or only by ε-jumps (the default
+//! keeps the smaller), for comparison.
 
 use std::io::Write;
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use automaton_service::{Options, translate_ltl};
+use automaton_service::{LazyStart, Options, translate_ltl};
 use proto::Ltl;
 
 #[path = "../tests/common/randltl.rs"]
@@ -82,6 +83,11 @@ fn main() {
             unsimplified: std::env::var_os("RANDOM_UNSIMPLIFIED").is_some(),
             unreduced: std::env::var_os("RANDOM_UNREDUCED").is_some(),
             no_weak: std::env::var_os("RANDOM_NO_WEAK").is_some(),
+            lazy: match std::env::var("RANDOM_LAZY").as_deref() {
+                Ok("never") => LazyStart::Never,
+                Ok("always") => LazyStart::Always,
+                _ => LazyStart::Smaller,
+            },
             ..Options::default()
         };
         let states = match translate_ltl(f, text, &options) {

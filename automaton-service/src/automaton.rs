@@ -39,6 +39,23 @@ pub struct Options {
     /// Translate obligation formulae by the general construction too, not as deterministic
     /// weak automata (for comparison; the default builds them weak).
     pub no_weak: bool,
+    /// Whether `F θ` (θ not co-safety) may be started by an ε-jump in the initial component
+    /// instead of eagerly by the after-function ([`LazyStart`]; the default keeps the smaller).
+    pub lazy: LazyStart,
+}
+
+/// The portfolio's choice between the eager initial component, which tracks every attempt of
+/// `θ` in `F θ` started so far in one state, and the lazy one, whose state waits and offers an
+/// ε-jump that starts `θ` now (one attempt per run: no subsets, more ε-jumps).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum LazyStart {
+    /// Build both and keep the lazy automaton where it has fewer states.
+    #[default]
+    Smaller,
+    /// Eager only (the construction as in the papers).
+    Never,
+    /// Lazy wherever the formula has such an `F θ` (to test and compare it).
+    Always,
 }
 
 impl Options {
@@ -314,6 +331,7 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
         tr.simplify_states = !options.unsimplified;
         tr.weak = !options.no_weak;
         tr.bdd.set_meter(options.meter.clone());
+        let work_before = tr.bdd.meter().work();
         let care = care_set(&mut tr.bdd, &tr.arena.atoms, &options.constraints)
             .map_err(Error::Constraint)?;
         tr.care = care;
@@ -329,10 +347,96 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
                 (raw, reduced) = (weak, weak_reduced);
             }
         }
+        if options.lazy != LazyStart::Never
+            && !raw.deterministic_by_construction
+            && (raw.states.len() <= LAZY_MAX_STATES || options.lazy == LazyStart::Always)
+            && tr.has_lazy_start(phi)
+            && let Some((lazy, lazy_reduced)) =
+                lazy_attempt(&mut tr, phi, &raw, work_before, options)
+        {
+            // The lazy start is kept only where it is strictly smaller: it adds ε-jumps.
+            if options.lazy == LazyStart::Always || lazy_reduced.blocks.count < reduced.blocks.count
+            {
+                (raw, reduced) = (lazy, lazy_reduced);
+            } else {
+                tr.lazy = false;
+            }
+        }
         Ok(finish(&mut tr, raw, reduced, text, options))
     })
     .map_err(Error::Budget)?
 }
+
+/// The portfolio's lazy member (`Translator::lazy`): `phi` built again with every `F θ`
+/// (θ not co-safety) started by an ε-jump, under caps that keep the attempt from costing
+/// much more than the eager build it competes with: fewer states than that build (checked
+/// before the reductions), twice its memory and half of what is left of a request's budget,
+/// so that a translation that fitted still fits. `None` where it stopped at a cap.
+fn lazy_attempt(
+    tr: &mut Translator,
+    phi: crate::formula::FormulaId,
+    eager: &Raw,
+    work_before: u32,
+    options: &Options,
+) -> Option<(Raw, Reduced)> {
+    let outer = tr.bdd.meter().clone();
+    let used = outer.used();
+    let work = outer.work().saturating_sub(work_before);
+    let left = outer
+        .budget()
+        .map_or(usize::MAX, |b| b.memory)
+        .saturating_sub(used);
+    let room = if options.lazy == LazyStart::Always {
+        left
+    } else {
+        (left / 2).min(2 * used.max(1 << 20))
+    };
+    let mut inner = outer.clone().with_memory(used.saturating_add(room));
+    if options.lazy != LazyStart::Always {
+        // A quarter of the work the eager automaton took: where the lazy one wins, it is the
+        // cheaper by far (it tracks no subsets of attempts).
+        inner = inner.with_work(outer.work().saturating_add((work / 4).max(16)));
+    }
+    if let Some(deadline) = outer.deadline() {
+        let now = std::time::Instant::now();
+        inner = inner.with_deadline(now + deadline.saturating_duration_since(now) / 2);
+    }
+    let outer = tr.bdd.set_meter(inner);
+    let limits = tr.limits();
+    tr.set_limits(Limits {
+        max_states: if options.lazy == LazyStart::Always {
+            limits.max_states
+        } else {
+            limits.max_states.min(eager.states.len())
+        },
+        ..limits
+    });
+    tr.lazy = true;
+    let attempt = metered(|| {
+        let raw = tr.build(phi).ok()?;
+        // Its savings are the attempts of `θ` the eager states track together, so they show
+        // before the reductions; these cost most of the time, and are spared otherwise.
+        if raw.states.len() >= eager.states.len() && options.lazy != LazyStart::Always {
+            return None;
+        }
+        let reduced = reduce_raw(tr, &raw, options);
+        Some((raw, reduced))
+    });
+    tr.set_limits(limits);
+    let spent = tr.bdd.meter().used().saturating_sub(used);
+    tr.bdd.set_meter(outer);
+    // What the attempt keeps in the BDD and the memos stays charged.
+    tr.bdd.meter().charge(spent);
+    let attempt = attempt.ok().flatten();
+    if attempt.is_none() {
+        tr.lazy = false;
+    }
+    attempt
+}
+
+/// Eager automata above this many raw states get no lazy attempt: on the random-formula
+/// benchmark the lazy member never won there, and building it doubled the slowest translation.
+const LAZY_MAX_STATES: usize = 4096;
 
 /// The raw automaton's live part and its quotient: passes 1–3b below.
 struct Reduced {

@@ -55,6 +55,9 @@ pub enum Overrun {
     Cancelled,
     /// The whole process's heap reached `limit` bytes.
     ProcessMemory { heap: usize, limit: usize },
+    /// The work allowance ([`Meter::with_work`]) was spent: a bound on an optional attempt,
+    /// counted in operations so that where it stops does not depend on the machine.
+    Work,
 }
 
 /// A metered computation that was stopped, with what it had used by then.
@@ -95,6 +98,10 @@ impl fmt::Display for Exceeded {
                 f,
                 "exceeded its budget of {b}: out of memory after {elapsed} ({used} used)"
             ),
+            (Overrun::Work, _) => write!(
+                f,
+                "was stopped after {elapsed}: its work allowance was spent"
+            ),
             (Overrun::Time | Overrun::Memory, None) => {
                 write!(f, "was stopped after {elapsed} ({used} used)")
             }
@@ -122,6 +129,9 @@ pub struct Meter {
     memory_limit: usize,
     used: AtomicUsize,
     ticks: AtomicU32,
+    /// Full checks so far: one per [`CHECK_EVERY`] ticks, the unit of [`Meter::work`].
+    checks: AtomicU32,
+    work_limit: Option<u32>,
     cancel: Option<Arc<AtomicBool>>,
     heap_limit: Option<usize>,
 }
@@ -135,6 +145,8 @@ impl Clone for Meter {
             memory_limit: self.memory_limit,
             used: AtomicUsize::new(self.used()),
             ticks: AtomicU32::new(self.ticks.load(Ordering::Relaxed)),
+            checks: AtomicU32::new(self.work()),
+            work_limit: self.work_limit,
             cancel: self.cancel.clone(),
             heap_limit: self.heap_limit,
         }
@@ -150,6 +162,8 @@ impl Default for Meter {
             memory_limit: usize::MAX,
             used: AtomicUsize::new(0),
             ticks: AtomicU32::new(0),
+            checks: AtomicU32::new(0),
+            work_limit: None,
             cancel: None,
             heap_limit: None,
         }
@@ -178,6 +192,17 @@ impl Meter {
     pub fn with_memory(mut self, memory: usize) -> Meter {
         self.memory_limit = self.memory_limit.min(memory);
         self
+    }
+
+    /// Stops once [`Meter::work`] reaches `work` (a deterministic bound, unlike time).
+    pub fn with_work(mut self, work: u32) -> Meter {
+        self.work_limit = Some(self.work_limit.map_or(work, |w| w.min(work)));
+        self
+    }
+
+    /// Work done so far, in units of [`CHECK_EVERY`] ticks.
+    pub fn work(&self) -> u32 {
+        self.checks.load(Ordering::Relaxed)
     }
 
     /// Stops as soon as `flag` is raised.
@@ -219,6 +244,11 @@ impl Meter {
         let ticks = self.ticks.load(Ordering::Relaxed).wrapping_add(1);
         self.ticks.store(ticks, Ordering::Relaxed);
         if ticks.is_multiple_of(CHECK_EVERY) {
+            let checks = self.work().wrapping_add(1);
+            self.checks.store(checks, Ordering::Relaxed);
+            if self.work_limit.is_some_and(|w| checks >= w) {
+                self.stop(Overrun::Work);
+            }
             self.check();
         }
     }
@@ -442,6 +472,29 @@ mod tests {
         .expect_err("the flag stops the loop");
         assert_eq!(e.overrun, Overrun::Cancelled);
         assert!(e.to_string().contains("shutting down"));
+    }
+
+    /// A work allowance stops after that many checks' worth of ticks, on every machine alike;
+    /// a clone carries the count on.
+    #[test]
+    fn a_work_allowance_counts_ticks() {
+        let meter = Meter::default().with_work(3);
+        let mut ticks = 0u32;
+        let e = metered(|| {
+            loop {
+                meter.tick();
+                ticks += 1;
+            }
+        })
+        .expect_err("the allowance stops the loop");
+        assert_eq!(e.overrun, Overrun::Work);
+        assert_eq!(ticks, 3 * CHECK_EVERY - 1);
+        let later = Meter::default();
+        for _ in 0..2 * CHECK_EVERY {
+            later.tick();
+        }
+        assert_eq!(later.clone().work(), 2);
+        assert!(metered(|| later.clone().with_work(3).tick()).is_ok());
     }
 
     #[test]

@@ -44,7 +44,8 @@ pub mod service;
 pub mod simplify;
 
 pub use automaton::{
-    Component, Edge, Error, Ldba, Options, OutsideAlphabet, State, Step, translate, translate_ltl,
+    Component, Edge, Error, LazyStart, Ldba, Options, OutsideAlphabet, State, Step, translate,
+    translate_ltl,
 };
 pub use budget::{Budget, Exceeded, Meter};
 pub use constraints::Constraint;

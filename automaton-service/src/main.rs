@@ -1,7 +1,7 @@
 //! `automaton-service`: LTL → LDBA → reach-avoid sequences, on the command line.
 //!
 //! ```text
-//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] [--unreduced] [--no-weak] 'FORMULA'
+//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] [--unreduced] [--no-weak] [--lazy smaller|never|always] 'FORMULA'
 //! automaton-service sequences 'FORMULA' [--state N] [--exclusive]
 //! automaton-service serve [--connect E] [--listen E] [--config F] [--prefix P] [--workers N]
 //!     [--max-memory 1GB] [--request-time 2s] [--request-memory M] [--cache N] [--cache-memory M]
@@ -18,7 +18,7 @@ use automaton_service::alloc::CountingAllocator;
 use automaton_service::budget::{parse_bytes, parse_duration};
 use automaton_service::output::{dot, hoa, json};
 use automaton_service::service::{AutomatonService, ServiceConfig};
-use automaton_service::{Error, Ldba, Options, SequenceOptions, translate};
+use automaton_service::{Error, LazyStart, Ldba, Options, SequenceOptions, translate};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use proto::BoolFormula;
 use proto::Constraint;
@@ -158,6 +158,11 @@ struct Common {
     /// general construction, with G-set guesses, instead of as deterministic weak automata.
     #[arg(long)]
     no_weak: bool,
+    /// Whether `F θ` (θ not co-safety) may be started by an ε-jump instead of eagerly:
+    /// `smaller` keeps whichever automaton is smaller, `never` builds the eager one only,
+    /// `always` the lazy one (to compare sizes).
+    #[arg(long, value_enum, default_value = "smaller")]
+    lazy: LazyStart,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -173,6 +178,7 @@ impl Common {
             unsimplified: self.unsimplified,
             unreduced: self.unreduced,
             no_weak: self.no_weak,
+            lazy: self.lazy,
             ..Options::default()
         };
         if self.exclusive {

@@ -35,22 +35,30 @@ const IMPLIES_BUDGET: usize = 20_000;
 
 /// `f` rewritten by the rules above: the same language.
 pub fn simplify(arena: &mut Arena, f: FormulaId) -> FormulaId {
+    simplify_counted(arena, f).0
+}
+
+/// [`simplify`], with the work it took (nodes rewritten and implications examined), for
+/// callers that meter their work.
+pub fn simplify_counted(arena: &mut Arena, f: FormulaId) -> (FormulaId, usize) {
     let mut s = Simplifier {
         arena,
         memo: FxHashMap::default(),
         implies: FxHashMap::default(),
         budget: IMPLIES_BUDGET,
     };
+    let mut rewritten = 0;
     let mut f = f;
     for _ in 0..ROUNDS {
         s.memo.clear();
         let g = s.rewrite(f);
+        rewritten += s.memo.len();
         if g == f {
             break;
         }
         f = g;
     }
-    f
+    (f, rewritten + IMPLIES_BUDGET - s.budget)
 }
 
 /// `F f ≡ f` syntactically (Etessami & Holzmann's pure eventualities).

@@ -93,6 +93,96 @@ impl Translator {
         r
     }
 
+    /// The unfolding of an initial-component state: [`Self::unfold`], or with `lazy`
+    /// set, the same with every `F θ` (θ not co-safety) left as its lazy variable, a pending
+    /// obligation that only an ε-jump starts ([`Self::lazy_jumps`]).
+    pub(super) fn unfold_initial(&mut self, f: FormulaId) -> Node {
+        if !self.lazy {
+            return self.unfold(f);
+        }
+        if let Some(&n) = self.lazy_unfold_memo.get(&f) {
+            return n;
+        }
+        let node = self.arena.node(f).clone();
+        let r = match node {
+            N::Tt | N::Ff | N::Lit { .. } | N::X(_) => self.unfold(f),
+            N::Fin(a) if !self.arena.info(a).cosafety => self.lazy_var_of(f),
+            N::And(xs) => {
+                let mut acc = TRUE;
+                for &x in xs.iter() {
+                    let u = self.unfold_initial(x);
+                    acc = self.bdd.and(acc, u);
+                }
+                acc
+            }
+            N::Or(xs) => {
+                let mut acc = FALSE;
+                for &x in xs.iter() {
+                    let u = self.unfold_initial(x);
+                    acc = self.bdd.or(acc, u);
+                }
+                acc
+            }
+            N::Fin(a) => {
+                let u = self.unfold_initial(a);
+                let v = self.var(f);
+                self.bdd.or(u, v)
+            }
+            N::Glob(a) => {
+                let u = self.unfold_initial(a);
+                let v = self.var(f);
+                self.bdd.and(u, v)
+            }
+            N::U(a, b) | N::W(a, b) => {
+                let ua = self.unfold_initial(a);
+                let ub = self.unfold_initial(b);
+                let v = self.var(f);
+                let t = self.bdd.and(ua, v);
+                self.bdd.or(ub, t)
+            }
+            N::R(a, b) | N::M(a, b) => {
+                let ua = self.unfold_initial(a);
+                let ub = self.unfold_initial(b);
+                let v = self.var(f);
+                let t = self.bdd.or(ua, v);
+                self.bdd.and(ub, t)
+            }
+        };
+        self.bdd.meter().charge(MEMO_BYTES);
+        self.lazy_unfold_memo.insert(f, r);
+        r
+    }
+
+    /// The ε-jumps that start a lazy `F θ` of an initial-component state `q` now: `q` with
+    /// that variable replaced by the unfolding of `θ`. `q` itself waits (its lazy variable is
+    /// `F θ` again after every letter), so `q` and its starts together accept `F θ`'s words:
+    /// `q` is monotone in the variable, and `f(θ ∨ X F θ) = f(θ) ∨ f(X F θ)` for monotone `f`.
+    pub(super) fn lazy_jumps(&mut self, q: Node) -> Vec<Node> {
+        let lazy: Vec<u32> = self
+            .bdd
+            .support(q)
+            .into_iter()
+            .filter(|&v| self.is_lazy_var(v))
+            .collect();
+        let mut out = Vec::new();
+        for v in lazy {
+            self.bdd.meter().tick();
+            let Some(f) = self.formula_of_var(v) else {
+                continue;
+            };
+            let N::Fin(theta) = *self.arena.node(f) else {
+                continue;
+            };
+            let start = self.unfold_initial(theta);
+            let t = self.bdd.compose(q, &mut |_, w| (w == v).then_some(start));
+            let t = self.simplified_state(t);
+            if t != FALSE && t != q && !out.contains(&t) {
+                out.push(t);
+            }
+        }
+        out
+    }
+
     /// `f` read as an obligation on the next position, in the variable convention of unfolded
     /// states: `F G U W R M` are their own variables, literals and `X` get an extra `X`.
     pub(super) fn next_bdd(&mut self, f: FormulaId) -> Node {
@@ -129,6 +219,7 @@ impl Translator {
         if residual <= TRUE {
             return residual;
         }
+
         if let Some(&s) = self.succ_memo.get(&residual) {
             return s;
         }
@@ -145,6 +236,29 @@ impl Translator {
         let s = self.bdd.compose(residual, &mut |_, v| map.get(&v).copied());
         self.bdd.meter().charge(MEMO_BYTES);
         self.succ_memo.insert(residual, s);
+        s
+    }
+
+    /// [`Self::af_residual`] with lazy `F θ`: their variables stay pending, the others unfold
+    /// by [`Self::unfold_initial`].
+    fn af_residual_lazy(&mut self, residual: Node) -> Node {
+        if let Some(&s) = self.lazy_succ_memo.get(&residual) {
+            return s;
+        }
+        let n_atoms = self.n_atoms;
+        let mut map = FxHashMap::default();
+        for v in self.bdd.support(residual) {
+            if v >= n_atoms
+                && !self.is_lazy_var(v)
+                && let Some(g) = self.next_formula(v)
+            {
+                let u = self.unfold_initial(g);
+                map.insert(v, u);
+            }
+        }
+        let s = self.bdd.compose(residual, &mut |_, v| map.get(&v).copied());
+        self.bdd.meter().charge(MEMO_BYTES);
+        self.lazy_succ_memo.insert(residual, s);
         s
     }
 
@@ -175,7 +289,11 @@ impl Translator {
         let mut out: Vec<AfSuccessor> = Vec::new();
         for (res, label) in self.letter_classes(state) {
             self.bdd.meter().tick();
-            let s = self.af_residual(res);
+            let s = if self.lazy {
+                self.af_residual_lazy(res)
+            } else {
+                self.af_residual(res)
+            };
             let s = self.simplified_state(s);
             if s == FALSE {
                 continue;
@@ -202,7 +320,12 @@ impl Translator {
         if state <= TRUE || !self.simplify_states {
             return state;
         }
-        if let Some(&s) = self.state_memo.get(&state) {
+        let memo = if self.lazy {
+            &self.lazy_state_memo
+        } else {
+            &self.state_memo
+        };
+        if let Some(&s) = memo.get(&state) {
             return s;
         }
         let before = self.arena.len();
@@ -213,6 +336,12 @@ impl Translator {
             for (v, positive) in c {
                 let f = if v < self.n_atoms {
                     self.arena.lit(v, positive)
+                } else if self.is_lazy_var(v) {
+                    // A lazy `F θ` stands for `F θ` from now, its starts included.
+                    match (positive, self.formula_of_var(v)) {
+                        (true, Some(g)) => g,
+                        _ => return state,
+                    }
                 } else {
                     // A temporal variable is its formula at the next position.
                     let Some(g) = self.next_formula(v) else {
@@ -230,11 +359,20 @@ impl Translator {
             terms.push(self.arena.and(conj));
         }
         let f = self.arena.or(terms);
-        let g = crate::simplify::simplify(&mut self.arena, f);
-        let s = self.unfold(g);
+        let (g, work) = crate::simplify::simplify_counted(&mut self.arena, f);
+        // The rewrites create no BDD nodes: their work is ticked here, so that a budget or a
+        // work allowance sees it.
+        for _ in 0..work {
+            self.bdd.meter().tick();
+        }
+        let s = self.unfold_initial(g);
         self.charge_formulas(before);
         self.bdd.meter().charge(MEMO_BYTES);
-        self.state_memo.insert(state, s);
+        if self.lazy {
+            self.lazy_state_memo.insert(state, s);
+        } else {
+            self.state_memo.insert(state, s);
+        }
         s
     }
 

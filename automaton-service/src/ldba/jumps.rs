@@ -119,7 +119,8 @@ impl Translator {
     }
 
     /// The ν-subformulae that a guess from `state` must decide on: those occurring in the
-    /// state's temporal variables, at any depth.
+    /// state's temporal variables, at any depth. Those only under a lazy `F θ` are left to the
+    /// states that start `θ`: a guess holds from any later position too, so the jump can wait.
     fn relevant_nu(&mut self, state: Node) -> Vec<FormulaId> {
         let mut out = Vec::new();
         let mut seen = FxHashSet::default();
@@ -127,6 +128,7 @@ impl Translator {
             .bdd
             .support(state)
             .into_iter()
+            .filter(|&v| !self.is_lazy_var(v))
             .filter_map(|v| self.formula_of_var(v))
             .collect();
         while let Some(f) = stack.pop() {

@@ -6,7 +6,7 @@
 //! - The **initial component** holds af-states: formulae up to propositional equivalence,
 //!   eagerly unfolded ([`Translator::unfold`]), stepped by the after-function
 //!   ([`Translator::af_successors`]), and each rewritten through its formula by the
-//!   simplifier ([`Translator::simplified_state`]). It is deterministic. Edges into syntactic safety states are
+//!   simplifier ([`Translator::simplified_state`]). It is deterministic (but for the lazy member of the portfolio below). Edges into syntactic safety states are
 //!   accepting, which is how safety and co-safety formulae are accepted without ε; so are the
 //!   edges inside accepting SCCs of its obligation region (states whose formulae are syntactic
 //!   obligations, [`Translator::obligation_region`]), which need no ε either.
@@ -23,6 +23,9 @@
 //!   accepting component ([`Translator::direct_start`]); other obligation formulae (Boolean
 //!   combinations of safety and co-safety) are their initial component with each SCC marked
 //!   by one of its cycles, a deterministic weak automaton ([`Translator::build_weak`], [`Translator::weak_portfolio`]).
+//!   Its last member starts `F θ` (θ not co-safety) lazily (the translator's `lazy` flag): the state
+//!   keeps `F θ` pending and an ε-jump into the initial component starts `θ`, so that no state
+//!   tracks several attempts of `θ` at once; kept where it is smaller (`automaton.rs`).
 //!
 //! The module owns the construction, from an NNF formula to the raw automaton ([`Raw`]) that
 //! [`crate::automaton`] cleans up. Its files follow the construction's parts:
@@ -161,6 +164,17 @@ pub struct Translator {
     /// `--no-weak`).
     pub weak: bool,
     cof_memo: FxHashMap<Node, Vec<(Node, Node)>>,
+    /// Whether the initial component starts `F θ` (θ not co-safety) lazily: the state keeps
+    /// `F θ` as a pending obligation and an ε-jump starts `θ` ([`Translator::lazy_jumps`]),
+    /// instead of tracking every attempt of `θ` started so far.
+    pub(crate) lazy: bool,
+    /// The variables of lazily started `F θ`, distinct from the eager variable of `F θ`
+    /// (which `X F θ` shares): by formula, and the set of them.
+    lazy_var: FxHashMap<FormulaId, u32>,
+    lazy_vars: FxHashSet<u32>,
+    lazy_unfold_memo: FxHashMap<FormulaId, Node>,
+    lazy_succ_memo: FxHashMap<Node, Node>,
+    lazy_state_memo: FxHashMap<Node, Node>,
     absorbing_memo: FxHashMap<(u32, usize), bool>,
     /// Temporal subformulae that are co-safety and have only co-safety temporal ancestors:
     /// obligations that are created once and never regenerated.
@@ -192,6 +206,12 @@ impl Translator {
             simplify_states: true,
             weak: true,
             cof_memo: FxHashMap::default(),
+            lazy: false,
+            lazy_var: FxHashMap::default(),
+            lazy_vars: FxHashSet::default(),
+            lazy_unfold_memo: FxHashMap::default(),
+            lazy_succ_memo: FxHashMap::default(),
+            lazy_state_memo: FxHashMap::default(),
             absorbing_memo: FxHashMap::default(),
             one_shot: FxHashSet::default(),
             guesses: Vec::new(),
@@ -218,6 +238,55 @@ impl Translator {
             }
         };
         self.bdd.var(v)
+    }
+
+    /// The variable of lazily started `f = F θ` (created on first use).
+    fn lazy_var_of(&mut self, f: FormulaId) -> Node {
+        let v = match self.lazy_var.get(&f) {
+            Some(&v) => v,
+            None => {
+                let v = self.n_atoms + self.var_formula.len() as u32;
+                self.var_formula.push(f);
+                self.lazy_var.insert(f, v);
+                self.lazy_vars.insert(v);
+                v
+            }
+        };
+        self.bdd.var(v)
+    }
+
+    /// The bounds the construction runs under.
+    pub fn limits(&self) -> Limits {
+        self.limits
+    }
+
+    /// Other bounds, for the next [`Self::build`].
+    pub fn set_limits(&mut self, limits: Limits) {
+        self.limits = limits;
+    }
+
+    /// Whether `phi` has an `F θ` with `θ` not co-safety, which `lazy` would start by
+    /// an ε-jump.
+    pub fn has_lazy_start(&self, phi: FormulaId) -> bool {
+        let mut stack = vec![phi];
+        let mut seen = FxHashSet::default();
+        while let Some(f) = stack.pop() {
+            if !seen.insert(f) {
+                continue;
+            }
+            if let N::Fin(a) = *self.arena.node(f)
+                && !self.arena.info(a).cosafety
+            {
+                return true;
+            }
+            stack.extend(self.arena.children(f));
+        }
+        false
+    }
+
+    /// Whether `v` is the variable of a lazily started `F θ`.
+    pub(crate) fn is_lazy_var(&self, v: u32) -> bool {
+        self.lazy_vars.contains(&v)
     }
 
     /// The formula of temporal variable `v`.
@@ -288,7 +357,7 @@ impl Translator {
                 Some(phi),
             )?;
         } else {
-            let q0 = self.unfold(phi);
+            let q0 = self.unfold_initial(phi);
             let q0 = self.simplified_state(q0);
             raw.deterministic_by_construction = info.safety || info.cosafety;
             raw.initial = add(
@@ -316,6 +385,24 @@ impl Translator {
                 break;
             };
             initial_ids.push(i);
+            if self.lazy {
+                for t in self.lazy_jumps(q) {
+                    let j = add(
+                        self.bdd.meter(),
+                        &mut raw,
+                        &mut index,
+                        &mut queue,
+                        StateKey::Initial(t),
+                        None,
+                    )?;
+                    // Blocking is an economy of jumps; an ε-entered state may always jump.
+                    unblocked.insert(j);
+                    if !raw.epsilon[i].contains(&j) {
+                        self.bdd.meter().charge(2 * size_of::<usize>());
+                        raw.epsilon[i].push(j);
+                    }
+                }
+            }
             for succ in self.af_successors(q) {
                 let safe = self.is_safety_state(succ.state);
                 let origin = None;

@@ -1,6 +1,8 @@
 //! Shared generators for the property tests.
 #![allow(dead_code)]
 
+pub mod sequences;
+
 use automaton_service::semantics::Lasso;
 use proptest::prelude::*;
 use proto::{Ltl, Proposition};
