@@ -479,16 +479,16 @@ mod tests {
     #[test]
     fn a_work_allowance_counts_ticks() {
         let meter = Meter::default().with_work(3);
-        let mut ticks = 0u32;
+        let ticks = std::cell::Cell::new(0u32);
         let e = metered(|| {
             loop {
                 meter.tick();
-                ticks += 1;
+                ticks.set(ticks.get() + 1);
             }
         })
         .expect_err("the allowance stops the loop");
         assert_eq!(e.overrun, Overrun::Work);
-        assert_eq!(ticks, 3 * CHECK_EVERY - 1);
+        assert_eq!(ticks.get(), 3 * CHECK_EVERY - 1);
         let later = Meter::default();
         for _ in 0..2 * CHECK_EVERY {
             later.tick();
