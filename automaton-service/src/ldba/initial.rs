@@ -28,18 +28,29 @@ impl Translator {
     /// fixpoint law (`F ψ ≡ ψ ∨ X F ψ`, `G ψ ≡ ψ ∧ X G ψ`, …) so the current letter's literals
     /// are explicit; temporal variables then denote next-step obligations.
     pub fn unfold(&mut self, f: FormulaId) -> Node {
-        if let Some(&n) = self.unfold_memo.get(&f) {
+        self.unfold_in(f, false)
+    }
+
+    /// [`Self::unfold`], and with `lazy`, lazy `F θ` as in [`Self::unfold_initial`].
+    fn unfold_in(&mut self, f: FormulaId, lazy: bool) -> Node {
+        let memo = if lazy {
+            &self.lazy_unfold_memo
+        } else {
+            &self.unfold_memo
+        };
+        if let Some(&n) = memo.get(&f) {
             return n;
         }
         let node = self.arena.node(f).clone();
         let r = match node {
+            N::Fin(a) if lazy && !self.arena.info(a).cosafety => self.lazy_var_of(f),
             N::Tt => TRUE,
             N::Ff => FALSE,
             N::Lit { atom, positive } => self.bdd.lit(atom, positive),
             N::And(xs) => {
                 let mut acc = TRUE;
                 for &x in xs.iter() {
-                    let u = self.unfold(x);
+                    let u = self.unfold_in(x, lazy);
                     acc = self.bdd.and(acc, u);
                 }
                 acc
@@ -47,7 +58,7 @@ impl Translator {
             N::Or(xs) => {
                 let mut acc = FALSE;
                 for &x in xs.iter() {
-                    let u = self.unfold(x);
+                    let u = self.unfold_in(x, lazy);
                     acc = self.bdd.or(acc, u);
                 }
                 acc
@@ -64,32 +75,36 @@ impl Translator {
             }
             N::X(_) => self.var(f),
             N::Fin(a) => {
-                let u = self.unfold(a);
+                let u = self.unfold_in(a, lazy);
                 let v = self.var(f);
                 self.bdd.or(u, v)
             }
             N::Glob(a) => {
-                let u = self.unfold(a);
+                let u = self.unfold_in(a, lazy);
                 let v = self.var(f);
                 self.bdd.and(u, v)
             }
             N::U(a, b) | N::W(a, b) => {
-                let ua = self.unfold(a);
-                let ub = self.unfold(b);
+                let ua = self.unfold_in(a, lazy);
+                let ub = self.unfold_in(b, lazy);
                 let v = self.var(f);
                 let t = self.bdd.and(ua, v);
                 self.bdd.or(ub, t)
             }
             N::R(a, b) | N::M(a, b) => {
-                let ua = self.unfold(a);
-                let ub = self.unfold(b);
+                let ua = self.unfold_in(a, lazy);
+                let ub = self.unfold_in(b, lazy);
                 let v = self.var(f);
                 let t = self.bdd.or(ua, v);
                 self.bdd.and(ub, t)
             }
         };
         self.bdd.meter().charge(MEMO_BYTES);
-        self.unfold_memo.insert(f, r);
+        if lazy {
+            self.lazy_unfold_memo.insert(f, r);
+        } else {
+            self.unfold_memo.insert(f, r);
+        }
         r
     }
 
@@ -97,60 +112,7 @@ impl Translator {
     /// set, the same with every `F θ` (θ not co-safety) left as its lazy variable, a pending
     /// obligation that only an ε-jump starts ([`Self::lazy_jumps`]).
     pub(super) fn unfold_initial(&mut self, f: FormulaId) -> Node {
-        if !self.lazy {
-            return self.unfold(f);
-        }
-        if let Some(&n) = self.lazy_unfold_memo.get(&f) {
-            return n;
-        }
-        let node = self.arena.node(f).clone();
-        let r = match node {
-            N::Tt | N::Ff | N::Lit { .. } | N::X(_) => self.unfold(f),
-            N::Fin(a) if !self.arena.info(a).cosafety => self.lazy_var_of(f),
-            N::And(xs) => {
-                let mut acc = TRUE;
-                for &x in xs.iter() {
-                    let u = self.unfold_initial(x);
-                    acc = self.bdd.and(acc, u);
-                }
-                acc
-            }
-            N::Or(xs) => {
-                let mut acc = FALSE;
-                for &x in xs.iter() {
-                    let u = self.unfold_initial(x);
-                    acc = self.bdd.or(acc, u);
-                }
-                acc
-            }
-            N::Fin(a) => {
-                let u = self.unfold_initial(a);
-                let v = self.var(f);
-                self.bdd.or(u, v)
-            }
-            N::Glob(a) => {
-                let u = self.unfold_initial(a);
-                let v = self.var(f);
-                self.bdd.and(u, v)
-            }
-            N::U(a, b) | N::W(a, b) => {
-                let ua = self.unfold_initial(a);
-                let ub = self.unfold_initial(b);
-                let v = self.var(f);
-                let t = self.bdd.and(ua, v);
-                self.bdd.or(ub, t)
-            }
-            N::R(a, b) | N::M(a, b) => {
-                let ua = self.unfold_initial(a);
-                let ub = self.unfold_initial(b);
-                let v = self.var(f);
-                let t = self.bdd.or(ua, v);
-                self.bdd.and(ub, t)
-            }
-        };
-        self.bdd.meter().charge(MEMO_BYTES);
-        self.lazy_unfold_memo.insert(f, r);
-        r
+        self.unfold_in(f, self.lazy)
     }
 
     /// The ε-jumps that start a lazy `F θ` of an initial-component state `q` now: `q` with
@@ -216,33 +178,21 @@ impl Translator {
     /// The after-function on a residual (EKS20 Def. 3.2, with eager unfolding): given the
     /// next-step obligations left once the current letter is fixed, the next unfolded state.
     pub(super) fn af_residual(&mut self, residual: Node) -> Node {
+        self.af_residual_in(residual, false)
+    }
+
+    /// [`Self::af_residual`], and with `lazy`, lazy `F θ` kept pending (their variables map to
+    /// themselves) while the others unfold by [`Self::unfold_initial`].
+    fn af_residual_in(&mut self, residual: Node, lazy: bool) -> Node {
         if residual <= TRUE {
             return residual;
         }
-
-        if let Some(&s) = self.succ_memo.get(&residual) {
-            return s;
-        }
-        let n_atoms = self.n_atoms;
-        let mut map = FxHashMap::default();
-        for v in self.bdd.support(residual) {
-            if v >= n_atoms
-                && let Some(g) = self.next_formula(v)
-            {
-                let u = self.unfold(g);
-                map.insert(v, u);
-            }
-        }
-        let s = self.bdd.compose(residual, &mut |_, v| map.get(&v).copied());
-        self.bdd.meter().charge(MEMO_BYTES);
-        self.succ_memo.insert(residual, s);
-        s
-    }
-
-    /// [`Self::af_residual`] with lazy `F θ`: their variables stay pending, the others unfold
-    /// by [`Self::unfold_initial`].
-    fn af_residual_lazy(&mut self, residual: Node) -> Node {
-        if let Some(&s) = self.lazy_succ_memo.get(&residual) {
+        let memo = if lazy {
+            &self.lazy_succ_memo
+        } else {
+            &self.succ_memo
+        };
+        if let Some(&s) = memo.get(&residual) {
             return s;
         }
         let n_atoms = self.n_atoms;
@@ -252,13 +202,17 @@ impl Translator {
                 && !self.is_lazy_var(v)
                 && let Some(g) = self.next_formula(v)
             {
-                let u = self.unfold_initial(g);
+                let u = self.unfold_in(g, lazy);
                 map.insert(v, u);
             }
         }
         let s = self.bdd.compose(residual, &mut |_, v| map.get(&v).copied());
         self.bdd.meter().charge(MEMO_BYTES);
-        self.lazy_succ_memo.insert(residual, s);
+        if lazy {
+            self.lazy_succ_memo.insert(residual, s);
+        } else {
+            self.succ_memo.insert(residual, s);
+        }
         s
     }
 
@@ -289,11 +243,7 @@ impl Translator {
         let mut out: Vec<AfSuccessor> = Vec::new();
         for (res, label) in self.letter_classes(state) {
             self.bdd.meter().tick();
-            let s = if self.lazy {
-                self.af_residual_lazy(res)
-            } else {
-                self.af_residual(res)
-            };
+            let s = self.af_residual_in(res, self.lazy);
             let s = self.simplified_state(s);
             if s == FALSE {
                 continue;
