@@ -358,8 +358,8 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
             if options.lazy == LazyStart::Always || lazy_reduced.blocks.count < reduced.blocks.count
             {
                 (raw, reduced) = (lazy, lazy_reduced);
-            } else {
-                tr.lazy = false;
+                // `finish` reads the lazy states back in the lazy convention.
+                tr.lazy = true;
             }
         }
         Ok(finish(&mut tr, raw, reduced, text, options))
@@ -370,8 +370,9 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
 /// The portfolio's lazy member (`Translator::lazy`): `phi` built again with every `F θ`
 /// (θ not co-safety) started by an ε-jump, under caps that keep the attempt from costing
 /// much more than the eager build it competes with: fewer states than that build (checked
-/// before the reductions), twice its memory and half of what is left of a request's budget,
-/// so that a translation that fitted still fits. `None` where it stopped at a cap.
+/// before the reductions), a quarter of its work, twice its memory and half of what is left
+/// of a request's budget, so that a translation that fitted still fits (`LazyStart::Always`
+/// keeps only the budget's). `None` where it stopped at a cap. Leaves `tr.lazy` unset.
 fn lazy_attempt(
     tr: &mut Translator,
     phi: crate::formula::FormulaId,
@@ -379,6 +380,7 @@ fn lazy_attempt(
     work_before: u32,
     options: &Options,
 ) -> Option<(Raw, Reduced)> {
+    let capped = options.lazy != LazyStart::Always;
     let outer = tr.bdd.meter().clone();
     let used = outer.used();
     let work = outer.work().saturating_sub(work_before);
@@ -386,13 +388,13 @@ fn lazy_attempt(
         .budget()
         .map_or(usize::MAX, |b| b.memory)
         .saturating_sub(used);
-    let room = if options.lazy == LazyStart::Always {
-        left
-    } else {
+    let room = if capped {
         (left / 2).min(2 * used.max(1 << 20))
+    } else {
+        left
     };
     let mut inner = outer.clone().with_memory(used.saturating_add(room));
-    if options.lazy != LazyStart::Always {
+    if capped {
         // A quarter of the work the eager automaton took: where the lazy one wins, it is the
         // cheaper by far (it tracks no subsets of attempts).
         inner = inner.with_work(outer.work().saturating_add((work / 4).max(16)));
@@ -404,10 +406,10 @@ fn lazy_attempt(
     let outer = tr.bdd.set_meter(inner);
     let limits = tr.limits();
     tr.set_limits(Limits {
-        max_states: if options.lazy == LazyStart::Always {
-            limits.max_states
-        } else {
+        max_states: if capped {
             limits.max_states.min(eager.states.len())
+        } else {
+            limits.max_states
         },
         ..limits
     });
@@ -416,7 +418,7 @@ fn lazy_attempt(
         let raw = tr.build(phi).ok()?;
         // Its savings are the attempts of `θ` the eager states track together, so they show
         // before the reductions; these cost most of the time, and are spared otherwise.
-        if raw.states.len() >= eager.states.len() && options.lazy != LazyStart::Always {
+        if capped && raw.states.len() >= eager.states.len() {
             return None;
         }
         let reduced = reduce_raw(tr, &raw, options);
@@ -427,11 +429,8 @@ fn lazy_attempt(
     tr.bdd.set_meter(outer);
     // What the attempt keeps in the BDD and the memos stays charged.
     tr.bdd.meter().charge(spent);
-    let attempt = attempt.ok().flatten();
-    if attempt.is_none() {
-        tr.lazy = false;
-    }
-    attempt
+    tr.lazy = false;
+    attempt.ok().flatten()
 }
 
 /// Eager automata above this many raw states get no lazy attempt: on the random-formula
