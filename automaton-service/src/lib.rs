@@ -11,7 +11,8 @@
 //! - [`constraints`]: alphabet constraints stated by environments;
 //! - [`automaton`]: the finished automaton (its passes: live states, bisimulation, SCCs),
 //!   stepping;
-//! - [`reduce`]: language-equivalence merges and ε-jump pruning after the bisimulation;
+//! - [`reduce`]: language-equivalence merges, ε-jump pruning and postponement after the
+//!   bisimulation;
 //! - [`graph`]: strongly connected components, iteratively;
 //! - [`sequences`]: reach-avoid sequences from any state (the paper's Algorithm 1);
 //! - [`minimize`]: small Boolean formulae for edge labels;

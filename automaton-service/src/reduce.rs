@@ -18,7 +18,9 @@
 //! safety states: ε-free and closed) are compared exactly, on the product of two runs: `L(a) ⊆
 //! L(b)` fails iff some reachable cycle takes `a`'s mark and never `b`'s, or `b` falls into the
 //! rejecting sink while `a` is still live. Random lasso words only pick the candidate pairs.
-//! The same test prunes ε-jumps whose target language lies inside another jump's.
+//! The same test prunes ε-jumps whose target language lies inside another jump's, and (on the
+//! product with the initial component, against unions of jump targets) drops the jumps that
+//! can wait for a later one: the **delayed guess** of `postpone_jumps`.
 
 use rustc_hash::{FxHashMap, FxHashSet};
 
@@ -121,6 +123,8 @@ pub(crate) fn reduce(tr: &mut Translator, q: &mut Quotient) {
     merge_verified(tr, q, &classes);
     prune_jumps(tr, q, &det);
     merge_into_jump_targets(tr, q, &det);
+    merge_nondeterministic(tr, q, &det, &classes);
+    postpone_jumps(tr, q, &det);
     merge_nondeterministic(tr, q, &det, &classes);
 }
 
@@ -533,6 +537,209 @@ fn merge_into_jump_targets(tr: &mut Translator, q: &mut Quotient, det: &[bool]) 
     }
 }
 
+/// Drops each ε-jump `b –ε→ t` that can wait one letter: for every letter, `t`'s successor's
+/// language lies within that of `b`'s successor (where it is deterministic) or of one of its
+/// remaining jumps (the delayed-guess argument: a run that jumped at `b` reads the letter in
+/// the initial component instead and jumps one step later into a superset). Accepting
+/// states that only such jumps entered become unreachable and are dropped with them.
+fn postpone_jumps(tr: &mut Translator, q: &mut Quotient, det: &[bool]) {
+    // `L(x) ⊆ L(y)` for blocks of the deterministic region, by the exact product test.
+    let mut inclusion: FxHashMap<(usize, usize), bool> = FxHashMap::default();
+    let mut included = |tr: &mut Translator, q: &Quotient, x: usize, y: usize| -> bool {
+        *inclusion
+            .entry((x, y))
+            .or_insert_with(|| compare(tr, q, x, y).is_some_and(|(x_in_y, _)| x_in_y))
+    };
+    for b in 0..q.len() {
+        if det[b] || q.find(b) != b || q.epsilon[b].is_empty() {
+            continue;
+        }
+        let mut jumps: Vec<usize> = q.epsilon[b].iter().map(|&t| q.find(t)).collect();
+        jumps.sort_unstable();
+        jumps.dedup();
+        let mut i = 0;
+        while i < jumps.len() {
+            let t = jumps[i];
+            let rest: Vec<usize> = jumps.iter().copied().filter(|&u| u != t).collect();
+            if det[t] && can_wait(tr, q, det, (b, t, &rest), &mut included) {
+                jumps.remove(i);
+                q.epsilon[b] = jumps.clone();
+            } else {
+                i += 1;
+            }
+        }
+    }
+}
+
+/// Whether the jump `b –ε→ t` may be dropped in favour of reading letters in the initial
+/// component first (see [`postpone_jumps`]); `rest` are `b`'s other jumps, which stay.
+///
+/// On the product of `t`'s one run with the initial component's runs from `b`, a pair `(x, y)`
+/// is *covered* when `L(x)` lies within a jump target's of `y` (or within `L(y)`, `y`
+/// deterministic). The jump may wait iff every pair reached through uncovered pairs has
+/// successors for all of `x`'s letters and those uncovered pairs form no cycle: then every
+/// word of `t` meets a covered pair after finitely many letters (the least fixpoint; a cycle
+/// would postpone the jump forever).
+fn can_wait(
+    tr: &mut Translator,
+    q: &Quotient,
+    det: &[bool],
+    (b, t, rest): (usize, usize, &[usize]),
+    included: &mut impl FnMut(&mut Translator, &Quotient, usize, usize) -> bool,
+) -> bool {
+    let mut index: FxHashMap<(usize, usize), usize> = FxHashMap::default();
+    let mut pairs: Vec<(usize, usize)> = vec![(t, b)];
+    index.insert((t, b), 0);
+    // Successor pairs of each uncovered pair (covered ones get none).
+    let mut next: Vec<Vec<usize>> = Vec::new();
+    let mut i = 0;
+    while i < pairs.len() {
+        let (x, y) = pairs[i];
+        next.push(Vec::new());
+        i += 1;
+        let covered = if det[y] {
+            if !included(tr, q, x, y) {
+                return false;
+            }
+            true
+        } else {
+            let jumps: Vec<usize> = if y == b {
+                rest.to_vec()
+            } else {
+                q.epsilon[y].iter().map(|&u| q.find(u)).collect()
+            };
+            let mut jumps: Vec<usize> = jumps.into_iter().filter(|&u| det[u]).collect();
+            jumps.sort_unstable();
+            jumps.dedup();
+            jumps.iter().any(|&u| included(tr, q, x, u))
+                || (jumps.len() > 1 && included_in_union(tr, q, x, &jumps) == Some(true))
+        };
+        if covered {
+            continue;
+        }
+        for &(tx, _, lx) in &q.edges[x] {
+            let tx = q.find(tx);
+            if tx == SINK {
+                continue;
+            }
+            let mut seen = FALSE;
+            for &(ty, _, ly) in &q.edges[y] {
+                tr.bdd.meter().tick();
+                let both = tr.bdd.and(lx, ly);
+                if both == FALSE {
+                    continue;
+                }
+                let ty = q.find(ty);
+                if ty == SINK {
+                    // `x` still accepts some word here that `y` cannot.
+                    return false;
+                }
+                let j = match index.get(&(tx, ty)) {
+                    Some(&j) => j,
+                    None => {
+                        if pairs.len() >= WAIT_LIMIT {
+                            return false;
+                        }
+                        index.insert((tx, ty), pairs.len());
+                        pairs.push((tx, ty));
+                        pairs.len() - 1
+                    }
+                };
+                next[i - 1].push(j);
+                seen = tr.bdd.or(seen, both);
+            }
+            // Letters `y` has no edge for lead it nowhere, while `x` still accepts something.
+            let lx = tr.bdd.and(lx, tr.care);
+            if tr.bdd.diff(lx, seen) != FALSE {
+                return false;
+            }
+        }
+    }
+    // Acyclic iff every strongly connected component is a single pair without a self-loop.
+    let ids: Vec<usize> = (0..pairs.len()).collect();
+    let comps = tarjan(&ids, |v| next[v].clone());
+    comps
+        .iter()
+        .all(|c| c.len() == 1 && !next[c[0]].contains(&c[0]))
+}
+
+/// Product pairs one postponement check may explore before it keeps the jump.
+const WAIT_LIMIT: usize = 4_096;
+
+/// Exact `L(x) ⊆ L(u_1) ∪ … ∪ L(u_k)` for blocks of the deterministic region, on the product
+/// of their runs: it fails iff a reachable cycle takes `x`'s mark and none of the `u_i`'s, or
+/// every `u_i` is in the sink while `x` is live. `None` past [`PAIR_LIMIT`] tuples.
+fn included_in_union(tr: &mut Translator, q: &Quotient, x: usize, us: &[usize]) -> Option<bool> {
+    let start: Vec<usize> = std::iter::once(x).chain(us.iter().copied()).collect();
+    let mut index: FxHashMap<Vec<usize>, usize> = FxHashMap::default();
+    index.insert(start.clone(), 0);
+    let mut tuples: Vec<Vec<usize>> = vec![start];
+    // (to, x's mark) along the edges that take no `u_i`'s mark: where a bad cycle must lie.
+    let mut unmarked: Vec<Vec<(usize, bool)>> = Vec::new();
+    let mut i = 0;
+    while i < tuples.len() {
+        let tuple = tuples[i].clone();
+        unmarked.push(Vec::new());
+        if tuple[1..].iter().all(|&u| u == SINK) {
+            // Every block is live: `x` accepts some word that no `u_i` does.
+            return Some(false);
+        }
+        for &(tx, mx, lx) in &q.edges[tuple[0]] {
+            let tx = q.find(tx);
+            if tx == SINK {
+                continue;
+            }
+            // (letters, targets so far, some u_i marked)
+            let mut partial: Vec<(Node, Vec<usize>, bool)> = vec![(lx, vec![tx], false)];
+            for &u in &tuple[1..] {
+                let mut next = Vec::new();
+                for (l, targets, marked) in partial {
+                    tr.bdd.meter().tick();
+                    let mut seen = FALSE;
+                    if u != SINK {
+                        for &(tu, mu, lu) in &q.edges[u] {
+                            let both = tr.bdd.and(l, lu);
+                            if both == FALSE {
+                                continue;
+                            }
+                            seen = tr.bdd.or(seen, both);
+                            let mut t = targets.clone();
+                            t.push(q.find(tu));
+                            next.push((both, t, marked || mu));
+                        }
+                    }
+                    let l = tr.bdd.and(l, tr.care);
+                    let rest = tr.bdd.diff(l, seen);
+                    if rest != FALSE {
+                        let mut t = targets;
+                        t.push(SINK);
+                        next.push((rest, t, marked));
+                    }
+                }
+                partial = next;
+            }
+            for (_, targets, marked) in partial {
+                let j = match index.get(&targets) {
+                    Some(&j) => j,
+                    None => {
+                        if tuples.len() >= PAIR_LIMIT {
+                            return None;
+                        }
+                        index.insert(targets.clone(), tuples.len());
+                        tuples.push(targets);
+                        tuples.len() - 1
+                    }
+                };
+                if !marked {
+                    unmarked[i].push((j, mx));
+                }
+            }
+        }
+        i += 1;
+    }
+    Some(!marked_cycle(&unmarked))
+}
+
 /// Exact `L(a) ⊆ L(b)` for any block `a` and a block `b` of the deterministic region, on the
 /// product of `a`'s runs (ε-jumps included) with `b`'s one run: inclusion fails iff a reachable
 /// cycle takes `a`'s mark and never `b`'s, or `b` falls into the sink while `a` is live.
@@ -598,16 +805,20 @@ fn included_in_deterministic(
         }
         i += 1;
     }
-    let ids: Vec<usize> = (0..pairs.len()).collect();
-    let comps = tarjan(&ids, |v| unmarked[v].iter().map(|e| e.0).collect());
-    let mut comp = vec![0; pairs.len()];
+    Some(!marked_cycle(&unmarked))
+}
+
+/// Whether some cycle of the graph `edges` (`(to, marked)` per node) takes a marked edge.
+fn marked_cycle(edges: &[Vec<(usize, bool)>]) -> bool {
+    let ids: Vec<usize> = (0..edges.len()).collect();
+    let comps = tarjan(&ids, |v| edges[v].iter().map(|e| e.0).collect());
+    let mut comp = vec![0; edges.len()];
     for (ci, c) in comps.iter().enumerate() {
         for &v in c {
             comp[v] = ci;
         }
     }
-    let bad = (0..pairs.len()).any(|v| unmarked[v].iter().any(|&(t, mx)| mx && comp[t] == comp[v]));
-    Some(!bad)
+    (0..edges.len()).any(|v| edges[v].iter().any(|&(t, m)| m && comp[t] == comp[v]))
 }
 
 /// Bisimulation up to language on the blocks outside the deterministic region: targets inside
@@ -809,5 +1020,74 @@ mod tests {
         reduce(&mut tr, &mut q);
         assert_eq!(q.find(0), q.find(1));
         assert_ne!(q.find(0), q.find(2));
+    }
+
+    /// `0 –·→ 1`, `1` looping on every letter; `0` jumps into `X G a` (2, then 3), `1` into
+    /// `G a` (3). Reading the letter first and jumping from `1` accepts the same words, so
+    /// `0`'s jump goes (and with it the state it alone entered); `1`'s, which could only wait
+    /// for itself forever, stays.
+    #[test]
+    fn a_jump_that_can_wait_for_a_later_one_is_dropped() {
+        let (mut tr, a, not_a) = one_atom();
+        let any = tr.bdd.or(a, not_a);
+        let mut q = Quotient::new(
+            vec![
+                vec![(1, false, any)],
+                vec![(1, false, any)],
+                vec![(3, false, any)],
+                vec![(3, true, a), (SINK, false, not_a)],
+            ],
+            vec![vec![2], vec![3], Vec::new(), Vec::new()],
+        );
+        reduce(&mut tr, &mut q);
+        assert!(q.epsilon[0].is_empty());
+        assert_eq!(q.epsilon[1], vec![3]);
+    }
+
+    /// A later jump that accepts less does not replace an earlier one: `0`'s jump into
+    /// `G F a` stays beside `1`'s into `G a`, and so does a jump on a cycle (`F G a`'s).
+    #[test]
+    fn jumps_that_cannot_wait_stay() {
+        let (mut tr, a, not_a) = one_atom();
+        let any = tr.bdd.or(a, not_a);
+        let mut q = Quotient::new(
+            vec![
+                vec![(1, false, any)],
+                vec![(1, false, any)],
+                vec![(2, true, a), (2, false, not_a)],
+                vec![(3, true, a), (SINK, false, not_a)],
+                vec![(4, false, any)],
+            ],
+            vec![vec![2], vec![3], Vec::new(), Vec::new(), vec![3]],
+        );
+        reduce(&mut tr, &mut q);
+        assert_eq!(q.epsilon[0], vec![2]);
+        assert_eq!(q.epsilon[4], vec![3]);
+    }
+
+    /// Inclusion in a union, decided on the product of all runs: every word has infinitely
+    /// many `a` or infinitely many `!a` (`G F a` ∪ `G F !a`), but `G a` ∪ `G !a` misses most
+    /// of `G F a`.
+    #[test]
+    fn inclusion_in_a_union_on_the_product() {
+        let (mut tr, a, not_a) = one_atom();
+        let any = tr.bdd.or(a, not_a);
+        let q = Quotient::new(
+            vec![
+                // 0: G a; 1: G !a; 2: G F a; 3: true^ω (every word)
+                vec![(0, true, a), (SINK, false, not_a)],
+                vec![(1, true, not_a), (SINK, false, a)],
+                vec![(2, true, a), (2, false, not_a)],
+                vec![(3, true, any)],
+                // 4: G F !a
+                vec![(4, true, not_a), (4, false, a)],
+            ],
+            vec![Vec::new(); 5],
+        );
+        assert_eq!(included_in_union(&mut tr, &q, 2, &[0, 1]), Some(false));
+        assert_eq!(included_in_union(&mut tr, &q, 3, &[2, 4]), Some(true));
+        assert_eq!(included_in_union(&mut tr, &q, 3, &[0, 1]), Some(false));
+        assert_eq!(included_in_union(&mut tr, &q, 0, &[1, 2]), Some(true));
+        assert_eq!(included_in_union(&mut tr, &q, 0, &[1, 4]), Some(false));
     }
 }

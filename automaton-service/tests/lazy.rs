@@ -44,7 +44,7 @@ proptest! {
 
 /// `F (a & X G b)`: the eager state after `a` is `G b ∨ F (a ∧ X G b)` (a new attempt beside
 /// the one started); lazily, the first state waits and jumps into `a ∧ X G b`: 3 states
-/// instead of 4. And a formula of the benchmark, 158 states eagerly, 36 lazily.
+/// instead of 4. And a formula of the benchmark, 107 states eagerly, 36 lazily.
 /// Both are exact, their sequences too, and the CLI's `--lazy never` gives the eager ones.
 #[test]
 fn the_lazy_start_replaces_the_subsets_of_attempts() {
@@ -53,7 +53,7 @@ fn the_lazy_start_replaces_the_subsets_of_attempts() {
         ("F (a & X G b)", 4, 3),
         (
             "F ((!c <-> d U X c -> X (d W c | X X (c W a))) & !a W b)",
-            158,
+            107,
             36,
         ),
     ] {
