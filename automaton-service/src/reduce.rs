@@ -537,11 +537,11 @@ fn merge_into_jump_targets(tr: &mut Translator, q: &mut Quotient, det: &[bool]) 
     }
 }
 
-/// Drops each ε-jump `b –ε→ t` that can wait one letter: for every letter, `t`'s successor's
-/// language lies within that of `b`'s successor (where it is deterministic) or of one of its
-/// remaining jumps (the delayed-guess argument: a run that jumped at `b` reads the letter in
-/// the initial component instead and jumps one step later into a superset). Accepting
-/// states that only such jumps entered become unreachable and are dropped with them.
+/// Drops each ε-jump `b –ε→ t` that can wait ([`can_wait`]): every word of `t` is accepted
+/// by reading some letters in the initial component first and jumping later into a superset
+/// (the delayed-guess argument: a run that jumped at `b` does that instead, so no state's
+/// language changes). Accepting states that only such jumps entered become unreachable and
+/// are dropped with them.
 fn postpone_jumps(tr: &mut Translator, q: &mut Quotient, det: &[bool]) {
     // `L(x) ⊆ L(y)` for blocks of the deterministic region, by the exact product test.
     let mut inclusion: FxHashMap<(usize, usize), bool> = FxHashMap::default();
@@ -594,27 +594,28 @@ fn can_wait(
     let mut next: Vec<Vec<usize>> = Vec::new();
     let mut i = 0;
     while i < pairs.len() {
-        let (x, y) = pairs[i];
+        let (x, y, cur) = (pairs[i].0, pairs[i].1, i);
         next.push(Vec::new());
         i += 1;
-        let covered = if det[y] {
+        if det[y] {
+            // No jumps there: `y` itself must accept all of `x`.
             if !included(tr, q, x, y) {
                 return false;
             }
-            true
+            continue;
+        }
+        let mut jumps: Vec<usize> = if y == b {
+            rest.to_vec()
         } else {
-            let jumps: Vec<usize> = if y == b {
-                rest.to_vec()
-            } else {
-                q.epsilon[y].iter().map(|&u| q.find(u)).collect()
-            };
-            let mut jumps: Vec<usize> = jumps.into_iter().filter(|&u| det[u]).collect();
-            jumps.sort_unstable();
-            jumps.dedup();
-            jumps.iter().any(|&u| included(tr, q, x, u))
-                || (jumps.len() > 1 && included_in_union(tr, q, x, &jumps) == Some(true))
+            q.epsilon[y].iter().map(|&u| q.find(u)).collect()
         };
-        if covered {
+        jumps.retain(|&u| det[u]);
+        jumps.sort_unstable();
+        jumps.dedup();
+        // One target first (cached), then their union.
+        if jumps.iter().any(|&u| included(tr, q, x, u))
+            || (jumps.len() > 1 && included_in_union(tr, q, x, &jumps) == Some(true))
+        {
             continue;
         }
         for &(tx, _, lx) in &q.edges[x] {
@@ -645,7 +646,7 @@ fn can_wait(
                         pairs.len() - 1
                     }
                 };
-                next[i - 1].push(j);
+                next[cur].push(j);
                 seen = tr.bdd.or(seen, both);
             }
             // Letters `y` has no edge for lead it nowhere, while `x` still accepts something.
