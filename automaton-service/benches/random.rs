@@ -41,11 +41,13 @@ struct Spot {
     deterministic: bool,
 }
 
-/// Spot's automata for `ltl2tgba -D -B`, one per formula, or `None` without Spot.
-fn spot_sizes(texts: &[String]) -> Option<Vec<Option<Spot>>> {
+/// Spot's automata for `ltl2tgba ARGS` (`-D -B`, or `-D -P`), one per formula, or `None`
+/// without Spot.
+fn spot_sizes(texts: &[String], args: &[&str]) -> Option<Vec<Option<Spot>>> {
     let program = std::env::var("SPOT_LTL2TGBA").unwrap_or_else(|_| "ltl2tgba".into());
     let mut child = Command::new(&program)
-        .args(["-D", "-B", "-F", "-", "--stats=%s %d"])
+        .args(args)
+        .args(["-F", "-", "--stats=%s %d"])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -101,19 +103,25 @@ fn main() {
         millis.push(start.elapsed().as_secs_f64() * 1e3);
         ours.push(states);
     }
-    let spot = spot_sizes(&texts);
+    let spot = spot_sizes(&texts, &["-D", "-B"]);
+    // Only where Spot's Büchi automaton is there: the comparison below needs both.
+    let spot_det = spot
+        .as_ref()
+        .and_then(|_| spot_sizes(&texts, &["-D", "-P"]));
 
     if let Ok(path) = std::env::var("RANDOM_CSV") {
-        let mut csv = String::from("formula,ours,spot_d_b,spot_deterministic,ms\n");
+        let mut csv = String::from("formula,ours,spot_d_b,spot_deterministic,spot_d_p,ms\n");
         for i in 0..n {
             let cell = |x: Option<usize>| x.map(|s| s.to_string()).unwrap_or_default();
             let theirs = spot.as_ref().and_then(|s| s[i]);
+            let det = spot_det.as_ref().and_then(|s| s[i]);
             csv += &format!(
-                "\"{}\",{},{},{},{:.3}\n",
+                "\"{}\",{},{},{},{},{:.3}\n",
                 texts[i],
                 cell(ours[i]),
                 cell(theirs.map(|t| t.states)),
                 cell(theirs.map(|t| usize::from(t.deterministic))),
+                cell(det.map(|t| t.states)),
                 millis[i]
             );
         }
@@ -163,6 +171,25 @@ fn main() {
     println!("against ltl2tgba -D -B on {}", summary(&all));
     println!("  where Spot's is deterministic, {}", summary(&det));
     println!("  where Spot's is not, {}", summary(&nondet));
+    if let Some(spot_det) = &spot_det {
+        // The same formulae against Spot's deterministic automata: ours are deterministic but
+        // for ε-jumps.
+        let against_det = |rows: &[&(usize, usize, Spot)]| {
+            let rows: Vec<(usize, usize, Spot)> = rows
+                .iter()
+                .filter_map(|&&(i, x, _)| Some((i, x, spot_det[i]?)))
+                .collect();
+            summary(&rows.iter().collect::<Vec<_>>())
+        };
+        println!(
+            "against ltl2tgba -D -P (deterministic parity) on {}",
+            against_det(&all)
+        );
+        println!(
+            "  where Spot's Büchi automaton is not deterministic, {}",
+            against_det(&nondet)
+        );
+    }
     let mut worst = both.clone();
     worst.sort_by(|a, b| (b.1 * a.2.states).cmp(&(a.1 * b.2.states)));
     println!("worst ratios:");

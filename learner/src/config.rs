@@ -447,6 +447,16 @@ mod tests {
         let mut wide = read("fallout-cpu-local-wide.toml");
         let mut discounted = read("fallout-cpu-local-wide-g098.toml");
         let mut entropic = read("fallout-cpu-local-wide-g098-ent003.toml");
+        // The annealed finish carries the 16M-step runs of the ent 0.03 file on to 20M.
+        let mut annealed = read("fallout-cpu-local-wide-g098-ent003-anneal.toml");
+        assert!(annealed.ppo.anneal_lr && annealed.ppo.anneal_ent);
+        assert_eq!(annealed.ppo.total_steps, 20_000_000);
+        (annealed.ppo.anneal_lr, annealed.ppo.anneal_ent) = (false, false);
+        annealed.ppo.total_steps = entropic.ppo.total_steps;
+        assert_eq!(
+            annealed, entropic,
+            "fallout-cpu-local-wide-g098-ent003-anneal.toml"
+        );
         assert_eq!(entropic.ppo.ent_coef, 0.03);
         entropic.ppo.ent_coef = discounted.ppo.ent_coef;
         assert_eq!(
