@@ -31,6 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::curriculum::sampler::reaches_literal;
 use crate::env::{AnyEnv, Env, EnvConfig, EnvKind, EnvRng, Probe, RawState};
+use crate::feasibility;
 use crate::propsets::PropSetKind;
 use crate::random_episodes::EpisodeTrace;
 use crate::tasks::templates::templates_for;
@@ -198,8 +199,25 @@ pub struct SpecResult {
     pub mean_accepting_visits: f64,
     /// Episodes whose template could not be bound or translated.
     pub skipped: usize,
+    /// FalloutWorld, finite specifications: episodes that no agent could have met within the
+    /// step limit ([`crate::feasibility`]), so `1 − infeasible / episodes` is the exact ceiling
+    /// of the success rate. `None` where not computed (other environments, older files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub infeasible: Option<usize>,
+    /// With `infeasible`: the fewest steps possible, averaged over the successful episodes
+    /// (against `mean_steps_success`, how direct the agent's runs are).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_shortest_success: Option<f64>,
     #[serde(skip)]
     pub trace: Option<EpisodeTrace>,
+}
+
+impl SpecResult {
+    /// Successes among the episodes some agent could have met (where computed).
+    pub fn success_on_feasible(&self) -> Option<f64> {
+        let feasible = self.episodes.checked_sub(self.infeasible?)?;
+        (feasible > 0).then(|| self.successes as f64 / feasible as f64)
+    }
 }
 
 struct Slot {
@@ -214,6 +232,9 @@ struct Slot {
     chosen: Option<Candidate>,
     context: Context,
     steps: u32,
+    /// The fewest steps in which the episode can be met (`Some(None)`: it cannot), where
+    /// [`feasibility::shortest_success`] applies.
+    shortest: Option<Option<u32>>,
     record: Option<(AnyEnv, Task, Vec<RawState>)>,
 }
 
@@ -362,8 +383,11 @@ pub fn evaluate(
         mean_steps: 0.0,
         mean_accepting_visits: 0.0,
         skipped: 0,
+        infeasible: None,
+        mean_shortest_success: None,
         trace: None,
     };
+    let mut shortest_success_steps = Vec::new();
     let mut success_steps = Vec::new();
     let mut visits_total = 0u64;
     let mut steps_total = 0u64;
@@ -375,8 +399,15 @@ pub fn evaluate(
         env.reset(env_rng, &[]);
         let inst = template.instantiate(&mut env, env_rng).ok()?;
         let ldba = inst.translate().ok()?;
+        let probes: Vec<Probe> = ldba.atoms.iter().map(|p| env.compile(p)).collect();
+        let shortest = match &env {
+            AnyEnv::Fallout(w) if template.kind != SpecKind::Infinite && ldba.finite => Some(
+                feasibility::shortest_success(w, &ldba, &probes, max_steps)
+                    .map(|run| run.len() as u32),
+            ),
+            _ => None,
+        };
         let task = Task::ltl(LtlTask::new(ldba));
-        let probes: Vec<Probe> = task.propositions().iter().map(|p| env.compile(p)).collect();
         let mut truth = vec![false; probes.len()];
         env.label(&probes, &mut truth);
         let mut obs = vec![0.0; obs_len];
@@ -397,6 +428,7 @@ pub fn evaluate(
             plans: FxHashMap::default(),
             chosen: None,
             steps: 0,
+            shortest,
             record,
         })
     };
@@ -464,6 +496,23 @@ pub fn evaluate(
                 if p.status == Status::Violation {
                     result.violations += 1;
                 }
+                if let Some(shortest) = slot.shortest {
+                    let infeasible = result.infeasible.get_or_insert(0);
+                    *infeasible += usize::from(shortest.is_none());
+                    match (success, shortest) {
+                        (true, Some(n)) if n <= slot.steps => {
+                            shortest_success_steps.push(f64::from(n))
+                        }
+                        (true, _) => tracing::error!(
+                            spec = %template.name,
+                            formula = %slot.instance.formula,
+                            steps = slot.steps,
+                            ?shortest,
+                            "an episode succeeded faster than the feasibility search allows: a bug"
+                        ),
+                        (false, _) => {}
+                    }
+                }
                 if let Some((start, task, states)) = slot.record.take() {
                     result.trace = Some(EpisodeTrace {
                         start,
@@ -515,6 +564,8 @@ pub fn evaluate(
     result.mean_steps_success = (!success_steps.is_empty())
         .then(|| success_steps.iter().sum::<f64>() / success_steps.len() as f64);
     result.mean_accepting_visits = visits_total as f64 / n;
+    result.mean_shortest_success = (!shortest_success_steps.is_empty())
+        .then(|| shortest_success_steps.iter().sum::<f64>() / shortest_success_steps.len() as f64);
     result.mean_steps = steps_total as f64 / n;
     result
 }

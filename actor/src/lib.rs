@@ -13,6 +13,8 @@
 //! - [`vec_env`]: N environments stepped together into contiguous buffers;
 //! - [`collector`]: policy rollouts into trajectory batches for the learner;
 //! - [`evaluate`]: policies on LTL specifications, re-planning on LDBA state changes;
+//! - [`feasibility`]: whether a FalloutWorld episode's specification can be met at all, and
+//!   in how few steps (the exact ceiling of an evaluation);
 //! - [`random_episodes`]: random-policy episodes as JSON lines (the `rollout` command) and
 //!   the `--task` syntax;
 //! - [`service`]: the actor over zenoh: weights in, trajectories out;
@@ -28,6 +30,7 @@ pub mod collector;
 pub mod curriculum;
 pub mod env;
 pub mod evaluate;
+pub mod feasibility;
 pub mod propsets;
 pub mod random_episodes;
 pub mod render;

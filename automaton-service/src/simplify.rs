@@ -14,7 +14,11 @@
 //! - `F`/`G` merging (Spot's `tl_simplifier` basics): `G a ∧ G b ≡ G (a ∧ b)`,
 //!   `F a ∨ F b ≡ F (a ∨ b)`, `F G a ∧ F G b ≡ F G (a ∧ b)`, `G F a ∨ G F b ≡ G F (a ∨ b)`;
 //! - universal and eventual operands (the same basics): `a M u ≡ u ∧ F a` and
-//!   `a W e ≡ e ∨ G a`, which leave the `G`/`F` shapes the portfolio reads; and in the
+//!   `a W e ≡ e ∨ G a`, which leave the `G`/`F` shapes the portfolio reads; on the left,
+//!   `u U b ≡ b ∨ (u ∧ F b)`, `u W b ≡ u ∨ b`, `e R b ≡ b ∧ (e ∨ G b)`, `e M b ≡ e ∧ b`
+//!   (the `U` and `R` rules where `b` is not a temporal operator application)
+//!   (a universal `u` that holds once holds for ever, an eventuality `e` that holds later
+//!   holds now); and in the
 //!   implication test, `u ⇒ X b` for a universal `u ⇒ b` (`u ≡ G u`) and `X a ⇒ e` for an
 //!   eventuality `e` with `a ⇒ e`;
 //! - `X` outermost (the same basics): `F X a ≡ X F a`, `G X a ≡ X G a`,
@@ -230,6 +234,13 @@ impl Simplifier<'_> {
                 } else if self.valid_or(b, a) {
                     // a ∨ b valid: a U b ≡ F b
                     self.at_node(&Node::Fin(b), &[b])
+                } else if self.universal(a) && !self.arena.is_temporal(b) {
+                    // u U b ≡ b ∨ (u ∧ F b): u holding once holds for ever (only where b is
+                    // not itself temporal: a temporal b, written twice, costs more states than
+                    // the rewrite saves on the random bench)
+                    let f = self.at_node(&Node::Fin(b), &[b]);
+                    let waits = self.junction(&[a, f], true);
+                    self.junction(&[b, waits], false)
                 } else {
                     self.arena.until(a, b)
                 }
@@ -242,8 +253,9 @@ impl Simplifier<'_> {
                 } else if self.valid_or(b, a) {
                     // a ∨ b valid: a W b ≡ tt
                     TT
-                } else if self.universal(a) && self.universal(b) {
-                    self.arena.or([a, b])
+                } else if self.universal(a) {
+                    // u W b ≡ b ∨ (u ∧ F b) ∨ G u ≡ u ∨ b
+                    self.junction(&[a, b], false)
                 } else if self.eventual(b) {
                     // a W e ≡ (a U e) ∨ G a ≡ e ∨ G a
                     let g = self.at_node(&Node::Glob(a), &[a]);
@@ -261,6 +273,11 @@ impl Simplifier<'_> {
                 } else if self.disjoint(a, b) {
                     // a ∧ b unsatisfiable: nothing releases b, a R b ≡ G b
                     self.at_node(&Node::Glob(b), &[b])
+                } else if self.eventual(a) && !self.arena.is_temporal(b) {
+                    // e R b ≡ b ∧ (e ∨ G b), the dual of u U b (b not temporal, as above)
+                    let g = self.at_node(&Node::Glob(b), &[b]);
+                    let waits = self.junction(&[a, g], false);
+                    self.junction(&[b, waits], true)
                 } else {
                     self.arena.release(a, b)
                 }
@@ -273,8 +290,9 @@ impl Simplifier<'_> {
                 } else if self.disjoint(a, b) {
                     // a ∧ b unsatisfiable: a M b ≡ ff
                     FF
-                } else if self.eventual(a) && self.eventual(b) {
-                    self.arena.and([a, b])
+                } else if self.eventual(a) {
+                    // e M b ≡ e ∧ b, the dual of u W b
+                    self.junction(&[a, b], true)
                 } else if self.universal(b) {
                     // a M u ≡ (a R u) ∧ F a ≡ u ∧ F a
                     let f = self.at_node(&Node::Fin(a), &[a]);

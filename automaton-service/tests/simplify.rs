@@ -33,6 +33,11 @@ const SHAPES: &[&str] = &[
     // W of universals, M of eventualities
     "G {0} W G {1}",
     "F {0} M F {1}",
+    // a universal left of W, an eventuality left of M
+    "G {0} W {1}",
+    "F G {0} W X {1}",
+    "F {0} M {1}",
+    "G F {0} M X {1}",
     // the binary operators when one side implies the other
     "({0} & {1}) U {0}",
     "({0} & {1}) W {0}",
@@ -105,6 +110,11 @@ const NORMALISATIONS: &[&str] = &[
     "{0} M (G {1} & F G {0})",
     "{0} W F {1}",
     "{0} W (F {1} | G F {0})",
+    // a universal left of U, an eventuality left of R: no smaller, but one `F`/`G` obligation
+    "G {0} U {1}",
+    "(G {0} & F G {1}) U ({1} U {0})",
+    "F {0} R {1}",
+    "(F {0} | G F {1}) R ({1} R {0})",
 ];
 
 fn same_language(f: &Ltl, words: &[Lasso]) -> Result<(), TestCaseError> {

@@ -133,28 +133,71 @@ pub fn table(results: &[SpecResult], kind: SpecKind) -> String {
             }
         }
         _ => {
-            let _ = writeln!(
+            // FalloutWorld's exact ceiling, where the evaluation computed it.
+            let feasibility = results.iter().any(|r| r.infeasible.is_some());
+            let _ = write!(
                 s,
                 "| spec | episodes | success | steps on success | violations |"
             );
-            let _ = writeln!(s, "|---|---|---|---|---|");
+            if feasibility {
+                let _ = write!(
+                    s,
+                    " feasible | success on feasible | fewest steps (successes) |"
+                );
+            }
+            let _ = writeln!(s);
+            let _ = writeln!(
+                s,
+                "|---|---|---|---|---|{}",
+                if feasibility { "---|---|---|" } else { "" }
+            );
+            let opt = |v: Option<f64>, digits: usize| {
+                v.map_or("—".to_string(), |m| format!("{m:.digits$}"))
+            };
             for r in results {
-                let _ = writeln!(
+                let _ = write!(
                     s,
                     "| {} | {} | {:.3} | {} | {:.3} |",
                     r.name,
                     r.episodes,
                     r.success_rate,
-                    r.mean_steps_success
-                        .map_or("—".to_string(), |m| format!("{m:.1}")),
+                    opt(r.mean_steps_success, 1),
                     r.violations as f64 / r.episodes.max(1) as f64
                 );
+                if feasibility {
+                    let feasible = r
+                        .infeasible
+                        .map(|i| 1.0 - i as f64 / r.episodes.max(1) as f64);
+                    let _ = write!(
+                        s,
+                        " {} | {} | {} |",
+                        opt(feasible, 3),
+                        opt(r.success_on_feasible(), 3),
+                        opt(r.mean_shortest_success, 1)
+                    );
+                }
+                let _ = writeln!(s);
             }
         }
     }
     if !results.is_empty() {
         let mean = results.iter().map(|r| r.success_rate).sum::<f64>() / results.len() as f64;
-        let _ = writeln!(s, "| mean | | {mean:.3} | | |");
+        let _ = write!(s, "| mean | | {mean:.3} | | |");
+        let on_feasible: Option<Vec<f64>> = results
+            .iter()
+            .map(SpecResult::success_on_feasible)
+            .collect();
+        match on_feasible {
+            Some(v) if kind != SpecKind::Infinite => {
+                let m = v.iter().sum::<f64>() / v.len() as f64;
+                let _ = write!(s, " | {m:.3} | |");
+            }
+            _ if kind != SpecKind::Infinite && results.iter().any(|r| r.infeasible.is_some()) => {
+                let _ = write!(s, " | | |");
+            }
+            _ => {}
+        }
+        let _ = writeln!(s);
     }
     s
 }

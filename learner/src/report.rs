@@ -200,6 +200,9 @@ pub struct SpecRow {
     pub success: Stat,
     /// Mean steps of successful episodes, over the runs that had a success.
     pub steps_on_success: Option<Stat>,
+    /// Success among the episodes some agent could have met (FalloutWorld's exact ceiling,
+    /// `SpecResult::success_on_feasible`), over the runs whose files have it.
+    pub success_on_feasible: Option<Stat>,
     /// Mean accepting visits per episode (infinite specifications).
     pub accepting_visits: Stat,
     /// Episodes per run (the smallest, if they differ).
@@ -215,6 +218,8 @@ pub struct GroupReport {
     pub specs: Vec<SpecRow>,
     /// Each run's mean success over the specifications, across runs.
     pub mean_success: Stat,
+    /// The same of success on feasible episodes, where every specification has it.
+    pub mean_success_on_feasible: Option<Stat>,
 }
 
 /// A group's in-training evaluation curve: at each step every run evaluated at.
@@ -322,12 +327,14 @@ pub fn group_report(group: &Group, kind: &str) -> Result<GroupReport, String> {
         };
         let success = col(&|r| Some(r.success_rate));
         let steps = col(&|r| r.mean_steps_success);
+        let on_feasible = col(&|r| r.success_on_feasible());
         let visits = col(&|r| Some(r.mean_accepting_visits));
         specs.push(SpecRow {
             name: first.name.clone(),
             kind: first.kind,
             success: stat(&success).ok_or("no runs")?,
             steps_on_success: stat(&steps),
+            success_on_feasible: stat(&on_feasible),
             accepting_visits: stat(&visits).ok_or("no runs")?,
             episodes: found.iter().map(|r| r.episodes).min().unwrap_or(0),
         });
@@ -349,12 +356,23 @@ pub fn group_report(group: &Group, kind: &str) -> Result<GroupReport, String> {
             of.iter().sum::<f64>() / of.len().max(1) as f64
         })
         .collect();
+    let run_means_on_feasible: Option<Vec<f64>> = per_run
+        .iter()
+        .map(|rs| {
+            let of: Option<Vec<f64>> = specs
+                .iter()
+                .map(|s| rs.iter().find(|r| r.name == s.name)?.success_on_feasible())
+                .collect();
+            of.map(|v| v.iter().sum::<f64>() / v.len().max(1) as f64)
+        })
+        .collect();
     Ok(GroupReport {
         label: group.label.clone(),
         runs: group.runs.iter().map(|r| r.display().to_string()).collect(),
         eval_file: file,
         specs,
         mean_success: stat(&run_means).ok_or("no runs")?,
+        mean_success_on_feasible: run_means_on_feasible.as_deref().and_then(stat),
     })
 }
 
@@ -473,8 +491,19 @@ pub fn markdown(report: &Report) -> String {
         .iter()
         .flat_map(|g| &g.specs)
         .all(|r| r.kind == SpecKind::Infinite);
+    let feasibility = report
+        .groups
+        .iter()
+        .flat_map(|g| &g.specs)
+        .any(|r| r.success_on_feasible.is_some());
     let blocks: Vec<&str> = if infinite {
         vec!["accepting visits (↑)", "episodes with a visit, %"]
+    } else if feasibility {
+        vec![
+            "success, % (↑)",
+            "steps on success (↓)",
+            "success on feasible, %",
+        ]
     } else {
         vec!["success, % (↑)", "steps on success (↓)"]
     };
@@ -508,7 +537,8 @@ pub fn markdown(report: &Report) -> String {
                     (true, 0, Some(r)) => cell(Some(&r.accepting_visits), 1.0, 1),
                     (true, _, Some(r)) => cell(Some(&r.success), 100.0, 1),
                     (false, 0, Some(r)) => cell(Some(&r.success), 100.0, 1),
-                    (false, _, Some(r)) => cell(r.steps_on_success.as_ref(), 1.0, 1),
+                    (false, 1, Some(r)) => cell(r.steps_on_success.as_ref(), 1.0, 1),
+                    (false, _, Some(r)) => cell(r.success_on_feasible.as_ref(), 100.0, 1),
                 };
                 let _ = write!(s, " {text} |");
             }
@@ -520,6 +550,7 @@ pub fn markdown(report: &Report) -> String {
         for g in &report.groups {
             let text = match (infinite, b) {
                 (false, 0) | (true, 1) => cell(Some(&g.mean_success), 100.0, 1),
+                (false, 2) => cell(g.mean_success_on_feasible.as_ref(), 100.0, 1),
                 _ => String::new(),
             };
             let _ = write!(s, " {text} |");

@@ -26,6 +26,8 @@ fn result(name: &str, kind: SpecKind, rng: &mut rand::rngs::StdRng) -> SpecResul
         mean_steps: rng.random_range(50.0..1000.0),
         mean_accepting_visits: rng.random_range(0.0..20.0),
         skipped: 0,
+        infeasible: Some(rng.random_range(0..=episodes - successes).min(episodes - 1)),
+        mean_shortest_success: None,
         trace: None,
     }
 }
@@ -103,6 +105,20 @@ fn cells_and_curves_are_the_runs_figures() {
         assert_eq!(
             row.steps_on_success.map(|s| s.n),
             Some(steps.len()).filter(|&n| n > 0)
+        );
+        // Success on the feasible episodes: successes over episodes less the infeasible.
+        let xs: Vec<f64> = runs
+            .iter()
+            .map(|r| r[k].successes as f64 / (r[k].episodes - r[k].infeasible.unwrap()) as f64)
+            .collect();
+        let (m, s) = mean_std(&xs);
+        let on = row
+            .success_on_feasible
+            .expect("every run has the feasibility counts");
+        assert!(
+            (on.mean - m).abs() < 1e-12 && (on.std.unwrap() - s).abs() < 1e-12,
+            "{}",
+            row.name
         );
     }
     let per_run: Vec<f64> = runs
@@ -182,6 +198,11 @@ fn cells_and_curves_are_the_runs_figures() {
         row.success.std.unwrap() * 100.0
     );
     assert!(md.contains(&format!("| phi10 | {cell} |")), "{md}");
+    assert!(md.contains("success on feasible, %: PlatoLTL"), "{md}");
+    let on = row.success_on_feasible.unwrap();
+    let on_cell = format!("{:.1} ± {:.1} |", on.mean * 100.0, on.std.unwrap() * 100.0);
+    let line = md.lines().find(|l| l.starts_with("| phi10 |")).unwrap();
+    assert!(line.ends_with(&format!(" {on_cell}")), "{line}");
     // Two groups of the same runs (say final and best weights): one curve, two columns.
     let twice = [
         group.clone(),
