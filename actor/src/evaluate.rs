@@ -561,13 +561,16 @@ pub fn evaluate(
     }
     let n = result.episodes.max(1) as f64;
     result.success_rate = result.successes as f64 / n;
-    result.mean_steps_success = (!success_steps.is_empty())
-        .then(|| success_steps.iter().sum::<f64>() / success_steps.len() as f64);
+    result.mean_steps_success = mean(&success_steps);
     result.mean_accepting_visits = visits_total as f64 / n;
-    result.mean_shortest_success = (!shortest_success_steps.is_empty())
-        .then(|| shortest_success_steps.iter().sum::<f64>() / shortest_success_steps.len() as f64);
+    result.mean_shortest_success = mean(&shortest_success_steps);
     result.mean_steps = steps_total as f64 / n;
     result
+}
+
+/// The mean of `xs`, `None` when empty.
+fn mean(xs: &[f64]) -> Option<f64> {
+    (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
 }
 
 /// The planning rules beyond the paper's that an evaluation follows (all off: the paper's).

@@ -47,11 +47,10 @@ pub fn shortest_success(
     let letter = |c: usize| &truth[c * probes.len()..(c + 1) * probes.len()];
     let nq = ldba.num_states();
     let index = |c: usize, q: usize| q * CELLS + c;
-    // Predecessor of each visited product state: (previous index, move).
+    // Predecessor of each visited product state: (previous index, move); the start has none.
     let mut parent: Vec<Option<(usize, Move)>> = vec![None; nq * CELLS];
-    let mut seen = vec![false; nq * CELLS];
     let start = index(world.agent(), ldba.initial);
-    seen[start] = true;
+    let unseen = |parent: &[Option<(usize, Move)>], j: usize| j != start && parent[j].is_none();
     let mut frontier = vec![start];
     let witness = |parent: &[Option<(usize, Move)>], mut at: usize, last: Move| {
         let mut moves = vec![last];
@@ -79,16 +78,14 @@ pub fn shortest_success(
                     return Some(witness(&parent, i, Move::Action(a)));
                 }
                 let j = index(n, step.next);
-                if !seen[j] {
-                    seen[j] = true;
+                if unseen(&parent, j) {
                     parent[j] = Some((i, Move::Action(a)));
                     next.push(j);
                 }
             }
             for &t in ldba.epsilon(q) {
                 let j = index(c, t);
-                if !seen[j] {
-                    seen[j] = true;
+                if unseen(&parent, j) {
                     parent[j] = Some((i, Move::Epsilon(t)));
                     next.push(j);
                 }

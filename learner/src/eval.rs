@@ -113,6 +113,8 @@ pub fn evaluate_templates(
 /// A table like the paper's.
 pub fn table(results: &[SpecResult], kind: SpecKind) -> String {
     let mut s = String::new();
+    // FalloutWorld's exact ceiling, where the evaluation computed it (finite tasks only).
+    let feasibility = kind != SpecKind::Infinite && results.iter().any(|r| r.infeasible.is_some());
     match kind {
         SpecKind::Infinite => {
             let _ = writeln!(
@@ -133,8 +135,6 @@ pub fn table(results: &[SpecResult], kind: SpecKind) -> String {
             }
         }
         _ => {
-            // FalloutWorld's exact ceiling, where the evaluation computed it.
-            let feasibility = results.iter().any(|r| r.infeasible.is_some());
             let _ = write!(
                 s,
                 "| spec | episodes | success | steps on success | violations |"
@@ -183,19 +183,20 @@ pub fn table(results: &[SpecResult], kind: SpecKind) -> String {
     if !results.is_empty() {
         let mean = results.iter().map(|r| r.success_rate).sum::<f64>() / results.len() as f64;
         let _ = write!(s, "| mean | | {mean:.3} | | |");
-        let on_feasible: Option<Vec<f64>> = results
-            .iter()
-            .map(SpecResult::success_on_feasible)
-            .collect();
-        match on_feasible {
-            Some(v) if kind != SpecKind::Infinite => {
-                let m = v.iter().sum::<f64>() / v.len() as f64;
-                let _ = write!(s, " | {m:.3} | |");
+        if feasibility {
+            let on_feasible: Option<Vec<f64>> = results
+                .iter()
+                .map(SpecResult::success_on_feasible)
+                .collect();
+            match on_feasible {
+                Some(v) => {
+                    let m = v.iter().sum::<f64>() / v.len() as f64;
+                    let _ = write!(s, " | {m:.3} | |");
+                }
+                None => {
+                    let _ = write!(s, " | | |");
+                }
             }
-            _ if kind != SpecKind::Infinite && results.iter().any(|r| r.infeasible.is_some()) => {
-                let _ = write!(s, " | | |");
-            }
-            _ => {}
         }
         let _ = writeln!(s);
     }
