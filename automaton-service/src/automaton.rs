@@ -618,7 +618,7 @@ fn bisimulation_blocks(tr: &mut Translator, graph: &LiveGraph) -> Blocks {
 
 /// Pass 3b, language-equivalence merges ([`crate::reduce`]) on the bisimulation quotient: the
 /// coarser partition, each block standing for the representative the merges kept, and the
-/// representatives' pruned ε-jumps written back into `graph`.
+/// representatives' pruned ε-jumps and redirected letter edges written back into `graph`.
 fn language_quotient(tr: &mut Translator, graph: &mut LiveGraph, blocks: &Blocks) -> Blocks {
     let (block, rep) = (&blocks.block, &blocks.rep);
     let mut edges: Vec<Vec<(usize, bool, Node)>> = Vec::with_capacity(blocks.count);
@@ -639,6 +639,16 @@ fn language_quotient(tr: &mut Translator, graph: &mut LiveGraph, blocks: &Blocks
     }
     let mut q = crate::reduce::Quotient::new(edges, epsilon);
     crate::reduce::reduce(tr, &mut q);
+    // The eager guesses' redirected letters, onto the representatives' edges.
+    for &(b, letters, c) in &q.redirected {
+        let mut out = std::mem::take(&mut graph.edges[rep[b]]);
+        for e in out.iter_mut() {
+            e.2 = tr.bdd.diff(e.2, letters);
+        }
+        out.retain(|e| e.2 != FALSE);
+        add_edge(tr, &mut out, (rep[c], false, letters));
+        graph.edges[rep[b]] = out;
+    }
     // Renumber the kept blocks; write the kept jumps back into the representatives.
     let mut new_id: Vec<usize> = vec![usize::MAX; blocks.count];
     let mut new_rep: Vec<usize> = Vec::new();

@@ -20,7 +20,9 @@
 //! rejecting sink while `a` is still live. Random lasso words only pick the candidate pairs.
 //! The same test prunes ε-jumps whose target language lies inside another jump's, and (on the
 //! product with the initial component, against unions of jump targets) drops the jumps that
-//! can wait for a later one: the **delayed guess** of `postpone_jumps`.
+//! can wait for a later one: the **delayed guess** of `postpone_jumps`. Its mirror, the
+//! **eager guess** of `redirect_covered_edges`, sends a letter edge to a smaller state where the
+//! source's own jumps already accept the difference.
 
 use rustc_hash::{FxHashMap, FxHashSet};
 
@@ -46,6 +48,9 @@ pub(crate) struct Quotient {
     pub epsilon: Vec<Vec<usize>>,
     /// Union-find parent: a merged block points at the block that stands for it.
     alias: Vec<usize>,
+    /// Letter edges sent elsewhere by [`redirect_covered_edges`], in order: `(block, letters,
+    /// new target block)`, for the caller to apply to the states the blocks stand for.
+    pub redirected: Vec<(usize, Node, usize)>,
 }
 
 impl Quotient {
@@ -55,6 +60,7 @@ impl Quotient {
             edges,
             epsilon,
             alias: (0..n).collect(),
+            redirected: Vec::new(),
         }
     }
 
@@ -123,6 +129,10 @@ pub(crate) fn reduce(tr: &mut Translator, q: &mut Quotient) {
     merge_verified(tr, q, &classes);
     prune_jumps(tr, q, &det);
     merge_into_jump_targets(tr, q, &det);
+    merge_nondeterministic(tr, q, &det, &classes);
+    postpone_jumps(tr, q, &det);
+    merge_nondeterministic(tr, q, &det, &classes);
+    redirect_covered_edges(tr, q, &det);
     merge_nondeterministic(tr, q, &det, &classes);
     postpone_jumps(tr, q, &det);
     merge_nondeterministic(tr, q, &det, &classes);
@@ -664,6 +674,260 @@ fn can_wait(
         .all(|c| c.len() == 1 && !next[c[0]].contains(&c[0]))
 }
 
+/// `L(t) ⊆ L(u_1) ∪ … ∪ L(u_k)` for blocks of the deterministic region, as decided so far.
+type UnionCache = FxHashMap<(usize, Vec<usize>), bool>;
+
+/// Product tuples one lockstep check ([`lockstep_covered`]) may explore before it answers no.
+const LOCKSTEP_LIMIT: usize = 4_096;
+
+/// The **eager guess**: sends the letters of an edge `b –σ→ p` of the initial component to
+/// another state `p'` of it where `L(p') ⊆ L(p)` and every word of `p` that `p'` lacks is
+/// accepted by one of `b`'s own jumps reading `σ` first. A state that remembers a disjunct
+/// only a guess can make good (`G c ∨ (a U (b ∧ G c))` after `a U (b ∧ G c)` reads `a ∧ b ∧ c`)
+/// gives way to the state without it, and drops out when nothing enters it any more.
+///
+/// Both conditions are shown in lockstep ([`lockstep_covered`]): every accepting run of the
+/// one side is matched at the same step by the other side or by a jump of `b`'s, so no state's
+/// language changes (soundness by induction on the new runs' steps in the initial component,
+/// completeness on the old runs', where the match at the same step keeps the induction going).
+/// Candidates for `p'` are `b` itself and `b`'s other targets in the initial component.
+fn redirect_covered_edges(tr: &mut Translator, q: &mut Quotient, det: &[bool]) {
+    let initial = |q: &Quotient, t: usize| t != SINK && !det[q.find(t)];
+    // The argument needs runs that stay in the initial component to be rejecting.
+    for b in (0..q.len()).filter(|&b| !det[b]) {
+        if q.edges[b].iter().any(|e| e.1 && initial(q, e.0)) {
+            return;
+        }
+    }
+    // Inclusions tried so far: language facts (or their absence), which every redirection
+    // keeps, as it keeps `L(t) ⊆ ⋃ L(u)` for deterministic blocks.
+    let mut smaller: FxHashMap<(usize, usize), bool> = FxHashMap::default();
+    let mut unions = UnionCache::default();
+    for b in 0..q.len() {
+        if det[b] || q.find(b) != b {
+            continue;
+        }
+        let jumps: Vec<usize> = q.epsilon[b].iter().map(|&t| q.find(t)).collect();
+        if jumps.is_empty() || jumps.iter().any(|&t| !det[t]) {
+            continue;
+        }
+        // Each edge is looked at once, as it was; letters moved onto a target stay there.
+        let original: Vec<(usize, Node)> = q.edges[b]
+            .iter()
+            .filter(|e| !e.1 && initial(q, e.0))
+            .map(|e| (q.find(e.0), e.2))
+            .collect();
+        let mut candidates: Vec<usize> = std::iter::once(b)
+            .chain(original.iter().map(|e| e.0))
+            .collect();
+        candidates.sort_unstable();
+        candidates.dedup();
+        for &(p, label) in &original {
+            for &c in candidates.iter().filter(|&&c| c != p) {
+                let c_in_p = match smaller.get(&(c, p)) {
+                    Some(&known) => known,
+                    None => {
+                        let shown =
+                            lockstep_covered(tr, q, det, &mut unions, (c, p), &[]) == Some(true);
+                        smaller.insert((c, p), shown);
+                        shown
+                    }
+                };
+                if !c_in_p {
+                    continue;
+                }
+                let covered = covered_letters(tr, q, det, &mut unions, (p, c), label, &jumps);
+                if covered != FALSE {
+                    move_letters(tr, q, b, (p, c), covered);
+                    break;
+                }
+            }
+        }
+    }
+}
+
+/// Sends the `letters` of `b`'s unmarked edges into `p` to `c` instead, and records it.
+fn move_letters(
+    tr: &mut Translator,
+    q: &mut Quotient,
+    b: usize,
+    (p, c): (usize, usize),
+    letters: Node,
+) {
+    let mut edges = std::mem::take(&mut q.edges[b]);
+    for e in edges.iter_mut() {
+        if !e.1 && e.0 != SINK && q.find(e.0) == p {
+            e.2 = tr.bdd.diff(e.2, letters);
+        }
+    }
+    edges.retain(|e| e.2 != FALSE);
+    add_edge(tr, &mut edges, (c, false, letters));
+    q.edges[b] = edges;
+    q.redirected.push((b, letters, c));
+}
+
+/// Splits each part `(letters, targets)` by the edges of the deterministic blocks `blocks`,
+/// adding each block's target after those letters (none for the sink).
+fn split_by_edges(
+    tr: &mut Translator,
+    q: &Quotient,
+    mut parts: Vec<(Node, Vec<usize>)>,
+    blocks: &[usize],
+) -> Vec<(Node, Vec<usize>)> {
+    for &u in blocks {
+        let mut next = Vec::new();
+        for (l, targets) in parts {
+            let mut seen = FALSE;
+            for &(tu, _, lu) in &q.edges[u] {
+                tr.bdd.meter().tick();
+                let both = tr.bdd.and(l, lu);
+                if both == FALSE {
+                    continue;
+                }
+                seen = tr.bdd.or(seen, both);
+                let mut t = targets.clone();
+                if tu != SINK {
+                    t.push(q.find(tu));
+                }
+                next.push((both, t));
+            }
+            let rest = tr.bdd.diff(l, seen);
+            if rest != FALSE {
+                next.push((rest, targets));
+            }
+        }
+        parts = next;
+    }
+    for part in parts.iter_mut() {
+        part.1.sort_unstable();
+        part.1.dedup();
+    }
+    parts
+}
+
+/// The letters `σ` of `label` for which `L(p) ⊆ L(c) ∪ ⋃ L(δ(j, σ))` over the jumps `j`,
+/// shown in lockstep: `label` is split by the jumps' edges and each part checked on its own.
+fn covered_letters(
+    tr: &mut Translator,
+    q: &Quotient,
+    det: &[bool],
+    unions: &mut UnionCache,
+    (p, c): (usize, usize),
+    label: Node,
+    jumps: &[usize],
+) -> Node {
+    let mut covered = FALSE;
+    for (l, cover) in split_by_edges(tr, q, vec![(label, Vec::new())], jumps) {
+        if lockstep_covered(tr, q, det, unions, (p, c), &cover) == Some(true) {
+            covered = tr.bdd.or(covered, l);
+        }
+    }
+    covered
+}
+
+/// Whether every accepting run of `x` is matched **at the same step** by a run of `y` or of
+/// one of the deterministic blocks `cover` (which proves `L(x) ⊆ L(y) ∪ ⋃ L(cover)`): on the
+/// product of the runs, at each reachable tuple every jump target of `x` (or `x` itself, once
+/// in the deterministic region) lies within the union of `y`'s jump targets and the cover.
+/// Both sides are letter-deterministic in the initial component, so the product follows one
+/// run of each; `y` entering the deterministic region joins the cover. `None` past
+/// [`LOCKSTEP_LIMIT`] tuples.
+fn lockstep_covered(
+    tr: &mut Translator,
+    q: &Quotient,
+    det: &[bool],
+    unions: &mut UnionCache,
+    (x, y): (usize, usize),
+    cover: &[usize],
+) -> Option<bool> {
+    // (x, y or SINK once it has left the initial component, sorted cover)
+    type Tuple = (usize, usize, Vec<usize>);
+    let start: Tuple = (x, y, cover.to_vec());
+    let mut index: FxHashSet<Tuple> = FxHashSet::default();
+    index.insert(start.clone());
+    let mut stack: Vec<Tuple> = vec![start];
+    while let Some((x, y, cover)) = stack.pop() {
+        // The targets a run of `x` may be matched by, all in the deterministic region.
+        let mut us = cover.clone();
+        if y != SINK {
+            for &u in &q.epsilon[y] {
+                let u = q.find(u);
+                if !det[u] {
+                    return Some(false);
+                }
+                us.push(u);
+            }
+        }
+        us.sort_unstable();
+        us.dedup();
+        let mut within = |tr: &mut Translator, t: usize| {
+            us.contains(&t)
+                || (!us.is_empty()
+                    && *unions
+                        .entry((t, us.clone()))
+                        .or_insert_with(|| included_in_union(tr, q, t, &us) == Some(true)))
+        };
+        if det[x] {
+            if !within(tr, x) {
+                return Some(false);
+            }
+            continue;
+        }
+        for &t in &q.epsilon[x] {
+            let t = q.find(t);
+            if !det[t] || !within(tr, t) {
+                return Some(false);
+            }
+        }
+        // One step: split `x`'s letters by `y`'s edges and the cover's.
+        for &(tx, _, lx) in &q.edges[x] {
+            let tx = q.find(tx);
+            if tx == SINK {
+                continue;
+            }
+            let lx = tr.bdd.and(lx, tr.care);
+            let y_moves: Vec<(Node, usize)> = if y == SINK {
+                vec![(lx, SINK)]
+            } else {
+                let mut moves = Vec::new();
+                let mut seen = FALSE;
+                for &(ty, _, ly) in &q.edges[y] {
+                    tr.bdd.meter().tick();
+                    let both = tr.bdd.and(lx, ly);
+                    if both != FALSE {
+                        seen = tr.bdd.or(seen, both);
+                        moves.push((both, if ty == SINK { SINK } else { q.find(ty) }));
+                    }
+                }
+                let rest = tr.bdd.diff(lx, seen);
+                if rest != FALSE {
+                    moves.push((rest, SINK));
+                }
+                moves
+            };
+            for (ly, ty) in y_moves {
+                let first = if ty != SINK && det[ty] {
+                    vec![ty]
+                } else {
+                    Vec::new()
+                };
+                let parts = split_by_edges(tr, q, vec![(ly, first)], &cover);
+                let ny = if ty != SINK && !det[ty] { ty } else { SINK };
+                for (_, c) in parts {
+                    let tuple = (tx, ny, c);
+                    if index.insert(tuple.clone()) {
+                        if index.len() > LOCKSTEP_LIMIT {
+                            return None;
+                        }
+                        stack.push(tuple);
+                    }
+                }
+            }
+        }
+    }
+    Some(true)
+}
+
 /// Product pairs one postponement check may explore before it keeps the jump.
 const WAIT_LIMIT: usize = 4_096;
 
@@ -1090,5 +1354,83 @@ mod tests {
         assert_eq!(included_in_union(&mut tr, &q, 3, &[0, 1]), Some(false));
         assert_eq!(included_in_union(&mut tr, &q, 0, &[1, 2]), Some(true));
         assert_eq!(included_in_union(&mut tr, &q, 0, &[1, 4]), Some(false));
+    }
+    /// `a U (b ∧ G c)` as the initial component builds it: `0` is the formula, `3` is
+    /// `G c ∨ a U (b ∧ G c)`, entered on `a ∧ b ∧ c`; `1` is the jump `G c ∧ (a U b)`, `2` is
+    /// `G c`. `3`'s extra disjunct is what `0`'s jump accepts after that letter, so the letter
+    /// goes back to `0` and `3` drops out; `3`'s own loop goes to `0` too (its jump into `G c`
+    /// covers the difference), and no other edge moves. With a jump that does not accept `G c`,
+    /// `0`'s edge stays.
+    #[test]
+    fn a_disjunct_the_jump_covers_is_not_remembered() {
+        let mut arena = Arena::new();
+        for name in ["a", "b", "c"] {
+            arena.atom_id(&Proposition::atom(name));
+        }
+        let mut tr = Translator::new(arena, Limits::default());
+        let (a, b, c) = (tr.bdd.var(0), tr.bdd.var(1), tr.bdd.var(2));
+        let (not_a, not_b, not_c) = (tr.bdd.not(a), tr.bdd.not(b), tr.bdd.not(c));
+        let mut and = |xs: &[Node]| tr.bdd.and_all(xs.iter().copied());
+        let bc = and(&[b, c]);
+        let abc = and(&[a, b, c]);
+        let not_a_bc = and(&[not_a, b, c]);
+        let a_not_bc = {
+            let x = tr.bdd.not(bc);
+            tr.bdd.and(a, x)
+        };
+        let a_not_b_c = tr.bdd.and_all([a, not_b, c]);
+        let a_not_c = tr.bdd.and(a, not_c);
+        let not_a_c = tr.bdd.and(not_a, c);
+        let a_c = tr.bdd.and(a, c);
+        let rest = |tr: &mut Translator, ls: &[Node]| {
+            let any = tr.bdd.or_all(ls.iter().copied());
+            tr.bdd.not(any)
+        };
+        let sink0 = rest(&mut tr, &[a_not_bc, not_a_bc, abc]);
+        let sink1 = rest(&mut tr, &[a_not_b_c, bc]);
+        let sink3 = rest(&mut tr, &[a_not_c, not_a_c, a_c]);
+        let not_bc = tr.bdd.not(bc);
+        let edges = vec![
+            vec![
+                (0, false, a_not_bc),
+                (2, true, not_a_bc),
+                (3, false, abc),
+                (SINK, false, sink0),
+            ],
+            vec![(1, false, a_not_b_c), (2, true, bc), (SINK, false, sink1)],
+            vec![(2, true, c), (SINK, false, not_c)],
+            vec![
+                (0, false, a_not_c),
+                (2, true, not_a_c),
+                (3, false, a_c),
+                (SINK, false, sink3),
+            ],
+            // 4: G (b ∧ c), a jump that does not cover `G c`.
+            vec![(4, true, bc), (SINK, false, not_bc)],
+        ];
+        let mut q = Quotient::new(
+            edges.clone(),
+            vec![vec![1], Vec::new(), Vec::new(), vec![2], Vec::new()],
+        );
+        reduce(&mut tr, &mut q);
+        assert_eq!(q.redirected, vec![(0, abc, 0), (3, a_c, 0)]);
+        let target = |q: &Quotient, tr: &Translator, letter: [bool; 3]| {
+            q.edges[0]
+                .iter()
+                .find(|e| tr.bdd.eval(e.2, |v| letter[v as usize]))
+                .map(|e| if e.0 == SINK { SINK } else { q.find(e.0) })
+        };
+        assert_eq!(target(&q, &tr, [true, true, true]), Some(0));
+        assert_eq!(target(&q, &tr, [true, false, true]), Some(0));
+        assert_eq!(target(&q, &tr, [false, true, true]), Some(2));
+        assert!(!q.reachable(0).contains(&3));
+        // With a jump into `G (b ∧ c)` instead, `c^ω` after `a ∧ b ∧ c` is `3`'s alone.
+        let mut q = Quotient::new(
+            edges,
+            vec![vec![4], Vec::new(), Vec::new(), vec![2], Vec::new()],
+        );
+        reduce(&mut tr, &mut q);
+        assert!(q.redirected.iter().all(|r| r.0 != 0), "{:?}", q.redirected);
+        assert_eq!(target(&q, &tr, [true, true, true]), Some(3));
     }
 }
