@@ -22,7 +22,8 @@
 //!   implication test, `u ⇒ X b` for a universal `u ⇒ b` (`u ≡ G u`) and `X a ⇒ e` for an
 //!   eventuality `e` with `a ⇒ e`;
 //! - `X` outermost (the same basics): `F X a ≡ X F a`, `G X a ≡ X G a`,
-//!   `X a ∘ X b ≡ X (a ∘ b)` for `∘` in `U W R M` (the arena keeps `X` inside `∧` and `∨`).
+//!   `X a ∘ X b ≡ X (a ∘ b)` for `∘` in `U W R M`, where `X a` may also be a `∧`/`∨` of
+//!   `X`-formulae (the arena keeps `X` inside `∧` and `∨`: `G (X a ∨ X b) ≡ X G (a ∨ b)`).
 //!
 //! Every rule has an exact-semantics test (`tests/simplify.rs`) on random lasso words.
 
@@ -63,6 +64,15 @@ pub fn simplify_counted(arena: &mut Arena, f: FormulaId) -> (FormulaId, usize) {
         f = g;
     }
     (f, rewritten + IMPLIES_BUDGET - s.budget)
+}
+
+/// Whether `f` is `X a`, or a `∧`/`∨` of such: the arena's form of `X` over a junction.
+fn is_next(arena: &Arena, f: FormulaId) -> bool {
+    match arena.node(f) {
+        Node::X(_) => true,
+        Node::And(xs) | Node::Or(xs) => xs.iter().all(|&x| is_next(arena, x)),
+        _ => false,
+    }
 }
 
 /// `F f ≡ f` syntactically (Etessami & Holzmann's pure eventualities).
@@ -166,6 +176,22 @@ impl Simplifier<'_> {
         is_universal(self.arena, f)
     }
 
+    /// `a` with `f ≡ X a` for an `f` of [`is_next`]: `X` taken back out of the junctions.
+    fn unnext(&mut self, f: FormulaId) -> FormulaId {
+        match self.arena.node(f).clone() {
+            Node::And(xs) => {
+                let inner: Vec<FormulaId> = xs.iter().map(|&x| self.unnext(x)).collect();
+                self.arena.and(inner)
+            }
+            Node::Or(xs) => {
+                let inner: Vec<FormulaId> = xs.iter().map(|&x| self.unnext(x)).collect();
+                self.arena.or(inner)
+            }
+            Node::X(a) => a,
+            _ => f,
+        }
+    }
+
     /// One bottom-up round: children first, then the rules at the node.
     fn rewrite(&mut self, f: FormulaId) -> FormulaId {
         if let Some(&g) = self.memo.get(&f) {
@@ -199,26 +225,18 @@ impl Simplifier<'_> {
             Node::Fin(_) if self.eventual(kids[0]) => kids[0],
             // G u ≡ u
             Node::Glob(_) if self.universal(kids[0]) => kids[0],
-            // F X a ≡ X F a, G X a ≡ X G a: `X` outermost, so equal obligations share a name.
-            Node::Fin(_) | Node::Glob(_) if matches!(self.arena.node(kids[0]), Node::X(_)) => {
-                let Node::X(a) = *self.arena.node(kids[0]) else {
-                    unreachable!("matched X")
-                };
+            // F X a ≡ X F a, G X a ≡ X G a: `X` outermost, so equal obligations share a name
+            // (`X a` also standing for `X` distributed over `∧`/`∨`: `G (X a ∨ X b) ≡ X G (a ∨ b)`).
+            Node::Fin(_) | Node::Glob(_) if is_next(self.arena, kids[0]) => {
+                let a = self.unnext(kids[0]);
                 let inner = self.at_node(node, &[a]);
                 self.arena.next(inner)
             }
             // X a U X b ≡ X (a U b), and the same for W, R, M.
             Node::U(..) | Node::W(..) | Node::R(..) | Node::M(..)
-                if matches!(
-                    (self.arena.node(kids[0]), self.arena.node(kids[1])),
-                    (Node::X(_), Node::X(_))
-                ) =>
+                if is_next(self.arena, kids[0]) && is_next(self.arena, kids[1]) =>
             {
-                let (&Node::X(a), &Node::X(b)) =
-                    (self.arena.node(kids[0]), self.arena.node(kids[1]))
-                else {
-                    unreachable!("matched X, X")
-                };
+                let (a, b) = (self.unnext(kids[0]), self.unnext(kids[1]));
                 let inner = self.at_node(node, &[a, b]);
                 self.arena.next(inner)
             }
@@ -559,6 +577,8 @@ mod tests {
             ("F X a", "X F a"),
             ("G X X a", "X X G a"),
             ("X a U X b", "X (a U b)"),
+            ("G (X a | X b & X c)", "X G (a | (b & c))"),
+            ("(X a & X b) U X c", "X ((a & b) U c)"),
         ] {
             assert_eq!(simplified(input), want, "{input}");
         }

@@ -92,6 +92,11 @@ const SHAPES: &[&str] = &[
     "X {0} R X {1}",
     "X {0} M X {1}",
     "X (X {0} U X X {1})",
+    // ... with X over a junction
+    "G (X {0} | X {1})",
+    "F (X {0} & X X {1})",
+    "(X {0} | X {1}) U X {1}",
+    "X {0} R (X {1} & X X {0})",
     // F/G merging
     "G {0} & G {1}",
     "F {0} | F {1}",
