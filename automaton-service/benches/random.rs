@@ -11,8 +11,9 @@
 //! `RANDOM_UNSIMPLIFIED=1` translates without the formula and state rewrites and
 //! `RANDOM_UNREDUCED=1` without the language-equivalence merges after the bisimulation and
 //! `RANDOM_NO_WEAK=1` with obligation formulae built by the general construction and
-//! `RANDOM_LAZY=never|always` with `F θ` started only eagerly or only by ε-jumps (the default
-//! keeps the smaller), for comparison.
+//! `RANDOM_LAZY=never|always` with `F θ` started only eagerly or only by ε-jumps and
+//! `RANDOM_SPLIT=never|always` with disjunctions never or always translated disjunct by
+//! disjunct (the defaults keep the smaller), for comparison.
 
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -85,11 +86,8 @@ fn main() {
             unsimplified: std::env::var_os("RANDOM_UNSIMPLIFIED").is_some(),
             unreduced: std::env::var_os("RANDOM_UNREDUCED").is_some(),
             no_weak: std::env::var_os("RANDOM_NO_WEAK").is_some(),
-            lazy: match std::env::var("RANDOM_LAZY").as_deref() {
-                Ok("never") => LazyStart::Never,
-                Ok("always") => LazyStart::Always,
-                _ => LazyStart::Smaller,
-            },
+            lazy: member("RANDOM_LAZY"),
+            split: member("RANDOM_SPLIT"),
             ..Options::default()
         };
         let states = match translate_ltl(f, text, &options) {
@@ -200,5 +198,15 @@ fn main() {
             "nondeterministic"
         };
         println!("  {x:>5} vs {:>4} ({kind})  {}", y.states, texts[i]);
+    }
+}
+
+/// A portfolio member's choice from the environment: `never`, `always`, or the default
+/// `smaller`.
+fn member(var: &str) -> LazyStart {
+    match std::env::var(var).as_deref() {
+        Ok("never") => LazyStart::Never,
+        Ok("always") => LazyStart::Always,
+        _ => LazyStart::Smaller,
     }
 }

@@ -42,19 +42,24 @@ pub struct Options {
     /// Whether `F θ` (θ not co-safety) may be started by an ε-jump in the initial component
     /// instead of eagerly by the after-function ([`LazyStart`]; the default keeps the smaller).
     pub lazy: LazyStart,
+    /// Whether a disjunction may be translated disjunct by disjunct, entered by an ε-jump
+    /// into each ([`Translator::build_split`]; the default keeps the smaller).
+    pub split: LazyStart,
 }
 
-/// The portfolio's choice between the eager initial component, which tracks every attempt of
-/// `θ` in `F θ` started so far in one state, and the lazy one, whose state waits and offers an
-/// ε-jump that starts `θ` now (one attempt per run: no subsets, more ε-jumps).
+/// The portfolio's choice for a member that adds ε-jumps to save states: the lazy start
+/// (the eager initial component tracks every attempt of `θ` in `F θ` started so far in one
+/// state, the lazy one waits and offers an ε-jump that starts `θ` now: one attempt per run, no
+/// subsets) and the split (the eager one tracks a disjunction's disjuncts together, the split
+/// one jumps into one of them).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum LazyStart {
-    /// Build both and keep the lazy automaton where it has fewer states.
+    /// Build both and keep the member's automaton where it has fewer states.
     #[default]
     Smaller,
-    /// Eager only (the construction as in the papers).
+    /// Without the member (the construction as in the papers).
     Never,
-    /// Lazy wherever the formula has such an `F θ` (to test and compare it).
+    /// The member's automaton wherever the formula has its shape (to test and compare it).
     Always,
 }
 
@@ -347,32 +352,48 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
                 (raw, reduced) = (weak, weak_reduced);
             }
         }
+        let mut lazy = false;
         if options.lazy != LazyStart::Never
             && !raw.deterministic_by_construction
-            && (raw.states.len() <= LAZY_MAX_STATES || options.lazy == LazyStart::Always)
+            && (raw.states.len() <= MEMBER_MAX_STATES || options.lazy == LazyStart::Always)
             && tr.has_lazy_start(phi)
-            && let Some((lazy, lazy_reduced)) =
+            && let Some((lazy_raw, lazy_reduced)) =
                 lazy_attempt(&mut tr, phi, &raw, work_before, options)
         {
             // The lazy start is kept only where it is strictly smaller: it adds ε-jumps.
             if options.lazy == LazyStart::Always || lazy_reduced.blocks.count < reduced.blocks.count
             {
-                (raw, reduced) = (lazy, lazy_reduced);
-                // `finish` reads the lazy states back in the lazy convention.
-                tr.lazy = true;
+                (raw, reduced) = (lazy_raw, lazy_reduced);
+                lazy = true;
             }
         }
+        if options.split != LazyStart::Never
+            && (options.split == LazyStart::Always || has_jumps(&reduced))
+            && (raw.states.len() <= MEMBER_MAX_STATES || options.split == LazyStart::Always)
+            && let Some(clauses) = tr.disjuncts(phi)
+            && let Some((split, split_reduced)) =
+                split_attempt(&mut tr, phi, &clauses, &raw, work_before, options)
+        {
+            // Tried only where the automaton guesses anyway (a deterministic one stays
+            // deterministic, so its policy never guesses), and kept only where strictly
+            // smaller, like the lazy start: it adds ε-jumps.
+            if options.split == LazyStart::Always
+                || reachable_blocks(&split, &split_reduced) < reachable_blocks(&raw, &reduced)
+            {
+                (raw, reduced) = (split, split_reduced);
+                lazy = false;
+            }
+        }
+        // `finish` reads lazy states back in the lazy convention.
+        tr.lazy = lazy;
         Ok(finish(&mut tr, raw, reduced, text, options))
     })
     .map_err(Error::Budget)?
 }
 
 /// The portfolio's lazy member (`Translator::lazy`): `phi` built again with every `F θ`
-/// (θ not co-safety) started by an ε-jump, under caps that keep the attempt from costing
-/// much more than the eager build it competes with: fewer states than that build (checked
-/// before the reductions), a quarter of its work, twice its memory and half of what is left
-/// of a request's budget, so that a translation that fitted still fits (`LazyStart::Always`
-/// keeps only the budget's). `None` where it stopped at a cap. Leaves `tr.lazy` unset.
+/// (θ not co-safety) started by an ε-jump, under [`capped_attempt`]'s caps. Leaves `tr.lazy`
+/// unset.
 fn lazy_attempt(
     tr: &mut Translator,
     phi: crate::formula::FormulaId,
@@ -381,6 +402,65 @@ fn lazy_attempt(
     options: &Options,
 ) -> Option<(Raw, Reduced)> {
     let capped = options.lazy != LazyStart::Always;
+    tr.lazy = true;
+    let caps = Caps {
+        capped,
+        work_divisor: 4,
+    };
+    let attempt = capped_attempt(tr, eager, work_before, caps, options, |tr| tr.build(phi));
+    tr.lazy = false;
+    attempt
+}
+
+/// The portfolio's split member ([`Translator::build_split`]): `phi ≡ ⋁ clauses` built
+/// clause by clause, under [`capped_attempt`]'s caps.
+fn split_attempt(
+    tr: &mut Translator,
+    phi: crate::formula::FormulaId,
+    clauses: &[crate::formula::FormulaId],
+    eager: &Raw,
+    work_before: u32,
+    options: &Options,
+) -> Option<(Raw, Reduced)> {
+    let capped = options.split != LazyStart::Always;
+    // The clauses' automata cost about what the eager one did where the split wins (it saves
+    // a product, not a subset construction): the eager build's work, not a quarter of it.
+    let caps = Caps {
+        capped,
+        work_divisor: 1,
+    };
+    capped_attempt(tr, eager, work_before, caps, options, |tr| {
+        tr.build_split(phi, clauses)
+    })
+}
+
+/// How far a portfolio member may go before [`capped_attempt`] gives it up.
+#[derive(Clone, Copy)]
+struct Caps {
+    /// Whether any cap but the request's budget applies (not for `LazyStart::Always`).
+    capped: bool,
+    /// The member's share of the eager build's work: one over this.
+    work_divisor: u32,
+}
+
+/// Runs `build` and reduces its automaton: a portfolio member competing with `eager`, under
+/// caps that keep it from costing much more than the eager build did: fewer raw states than
+/// that build (its savings are the subsets or products the eager states track, so they show
+/// before the reductions, which cost most of the time and are spared otherwise), a share of its
+/// work, twice its memory and half of what is left of a request's budget, so that a
+/// translation that fitted still fits (without `caps.capped`, only the budget's). `None` where
+/// it stopped at a cap.
+fn capped_attempt(
+    tr: &mut Translator,
+    eager: &Raw,
+    work_before: u32,
+    Caps {
+        capped,
+        work_divisor,
+    }: Caps,
+    options: &Options,
+    build: impl FnOnce(&mut Translator) -> Result<Raw, TranslateError>,
+) -> Option<(Raw, Reduced)> {
     let outer = tr.bdd.meter().clone();
     let used = outer.used();
     let work = outer.work().saturating_sub(work_before);
@@ -395,9 +475,9 @@ fn lazy_attempt(
     };
     let mut inner = outer.clone().with_memory(used.saturating_add(room));
     if capped {
-        // A quarter of the work the eager automaton took: where the lazy one wins, it is the
-        // cheaper by far (it tracks no subsets of attempts).
-        inner = inner.with_work(outer.work().saturating_add((work / 4).max(16)));
+        // A quarter of the work the eager automaton took: where a member wins, it is the
+        // cheaper by far.
+        inner = inner.with_work(outer.work().saturating_add((work / work_divisor).max(16)));
     }
     if let Some(deadline) = outer.deadline() {
         let now = std::time::Instant::now();
@@ -413,11 +493,8 @@ fn lazy_attempt(
         },
         ..limits
     });
-    tr.lazy = true;
     let attempt = metered(|| {
-        let raw = tr.build(phi).ok()?;
-        // Its savings are the attempts of `θ` the eager states track together, so they show
-        // before the reductions; these cost most of the time, and are spared otherwise.
+        let raw = build(tr).ok()?;
         if capped && raw.states.len() >= eager.states.len() {
             return None;
         }
@@ -429,13 +506,13 @@ fn lazy_attempt(
     tr.bdd.set_meter(outer);
     // What the attempt keeps in the BDD and the memos stays charged.
     tr.bdd.meter().charge(spent);
-    tr.lazy = false;
     attempt.ok().flatten()
 }
 
-/// Eager automata above this many raw states get no lazy attempt: on the random-formula
-/// benchmark the lazy member never won there, and building it doubled the slowest translation.
-const LAZY_MAX_STATES: usize = 4096;
+/// Eager automata above this many raw states get no lazy or split attempt: on the
+/// random-formula benchmark the lazy member never won there, and building it doubled the
+/// slowest translation.
+const MEMBER_MAX_STATES: usize = 4096;
 
 /// The raw automaton's live part and its quotient: passes 1–3b below.
 struct Reduced {
@@ -458,6 +535,23 @@ fn reduce_raw(tr: &mut Translator, raw: &Raw, options: &Options) -> Reduced {
         graph,
         blocks,
     }
+}
+
+/// Whether the reduced automaton keeps an ε-jump.
+fn has_jumps(reduced: &Reduced) -> bool {
+    reduced
+        .blocks
+        .rep
+        .iter()
+        .any(|&r| !reduced.graph.epsilon[r].is_empty())
+}
+
+/// How many states the reduced automaton has (the blocks reachable from its start): what the
+/// portfolio compares, as some blocks may have lost their last entering edge to the merges.
+fn reachable_blocks(raw: &Raw, reduced: &Reduced) -> usize {
+    number_blocks(raw, &reduced.live, &reduced.graph, &reduced.blocks)
+        .order
+        .len()
 }
 
 /// Numbering and labelling of the reduced automaton: passes 4–5 below.

@@ -1,7 +1,7 @@
 //! `automaton-service`: LTL → LDBA → reach-avoid sequences, on the command line.
 //!
 //! ```text
-//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] [--unreduced] [--no-weak] [--lazy smaller|never|always] 'FORMULA'
+//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] [--unreduced] [--no-weak] [--lazy smaller|never|always] [--split smaller|never|always] 'FORMULA'
 //! automaton-service sequences 'FORMULA' [--state N] [--exclusive]
 //! automaton-service serve [--connect E] [--listen E] [--config F] [--prefix P] [--workers N]
 //!     [--max-memory 1GB] [--request-time 2s] [--request-memory M] [--cache N] [--cache-memory M]
@@ -163,6 +163,11 @@ struct Common {
     /// `always` the lazy one (to compare sizes).
     #[arg(long, value_enum, default_value = "smaller")]
     lazy: LazyStart,
+    /// Whether a disjunction may be translated disjunct by disjunct, entered by an ε-jump
+    /// into each, instead of as one initial component that tracks them together: `smaller`,
+    /// `never` or `always`, as for `--lazy`.
+    #[arg(long, value_enum, default_value = "smaller")]
+    split: LazyStart,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -179,6 +184,7 @@ impl Common {
             unreduced: self.unreduced,
             no_weak: self.no_weak,
             lazy: self.lazy,
+            split: self.split,
             ..Options::default()
         };
         if self.exclusive {

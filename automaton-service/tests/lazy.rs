@@ -16,9 +16,12 @@ use rand_chacha::ChaCha8Rng;
 #[path = "common/randltl.rs"]
 mod randltl;
 
+/// The lazy member as `lazy` says, without the split member (`tests/split.rs`), so that
+/// `LazyStart::Never` is the eager construction.
 fn options(lazy: LazyStart) -> Options {
     Options {
         lazy,
+        split: LazyStart::Never,
         ..Options::default()
     }
 }
@@ -76,7 +79,7 @@ fn the_lazy_start_replaces_the_subsets_of_attempts() {
         common::assert_exact_on_lassos(&ldba, &f, formula, &mut rng, 400);
         assert!(check_sequences(formula, &mut ldba) > 0);
         assert_eq!(
-            common::cli_states(formula, &["--lazy", "never"]),
+            common::cli_states(formula, &["--lazy", "never", "--split", "never"]),
             eager.num_states()
         );
         assert_eq!(common::cli_states(formula, &[]), ldba.num_states());
@@ -88,22 +91,6 @@ fn the_lazy_start_replaces_the_subsets_of_attempts() {
 #[test]
 fn the_portfolio_keeps_the_smaller_and_exact() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let (mut total, mut eager_total, mut smaller) = (0, 0, 0);
-    for f in randltl::random_formulas(7, 200) {
-        let text = f.to_string();
-        let ldba = translate_ltl(&f, &text, &Options::default()).expect("translation");
-        let eager = translate_ltl(&f, &text, &options(LazyStart::Never)).expect("translation");
-        let (n, e) = (ldba.num_live_states(), eager.num_live_states());
-        assert!(n <= e, "{text}: {n} states, {e} eagerly");
-        if n < e {
-            smaller += 1;
-            common::assert_exact_on_lassos(&ldba, &f, &text, &mut rng, 100);
-        }
-        total += n;
-        eager_total += e;
-    }
-    assert!(
-        smaller > 0 && total < eager_total,
-        "{smaller} smaller, {total} against {eager_total}"
-    );
+    let formulas = randltl::random_formulas(7, 200);
+    common::assert_member_only_shrinks(&formulas, &options(LazyStart::Never), &mut rng);
 }

@@ -94,23 +94,32 @@ fn paper_formulas_are_compact_and_their_sequences_exact() {
     assert!(steps > 1000, "only {steps} sequence steps checked");
 }
 
-/// The portfolio's lazy start of `F θ` never wins on the paper's formulae: their automata, and
-/// so the sequences the policies were trained and evaluated on, are the eager construction's.
+/// The portfolio's lazy start of `F θ` and its split of disjunctions never win on the paper's
+/// formulae, with or without their environments' constraints: their automata, and so the
+/// sequences the policies were trained and evaluated on, are the eager construction's.
 #[test]
 fn paper_formulas_keep_their_eager_automata() {
-    let eager = Options {
-        lazy: LazyStart::Never,
-        ..Options::default()
-    };
     for spec in &paper_specs() {
-        let (ldba, plain) = (
-            translate(&spec.formula, &Options::default()).unwrap(),
-            translate(&spec.formula, &eager).unwrap(),
-        );
-        assert_eq!(ldba.num_states(), plain.num_states(), "{}", spec.name);
-        assert_eq!(ldba.num_epsilon(), plain.num_epsilon(), "{}", spec.name);
-        for (a, b) in ldba.states.iter().zip(&plain.states) {
-            assert_eq!(a.description, b.description, "{}", spec.name);
+        let atoms = translate(&spec.formula, &Options::default()).unwrap().atoms;
+        for constraints in [Vec::new(), env_constraints(&spec.env, &atoms)] {
+            let portfolio = Options {
+                constraints,
+                ..Options::default()
+            };
+            let eager = Options {
+                lazy: LazyStart::Never,
+                split: LazyStart::Never,
+                ..portfolio.clone()
+            };
+            let (ldba, plain) = (
+                translate(&spec.formula, &portfolio).unwrap(),
+                translate(&spec.formula, &eager).unwrap(),
+            );
+            assert_eq!(ldba.num_states(), plain.num_states(), "{}", spec.name);
+            assert_eq!(ldba.num_epsilon(), plain.num_epsilon(), "{}", spec.name);
+            for (a, b) in ldba.states.iter().zip(&plain.states) {
+                assert_eq!(a.description, b.description, "{}", spec.name);
+            }
         }
     }
 }

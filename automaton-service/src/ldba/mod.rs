@@ -25,7 +25,10 @@
 //!   by one of its cycles, a deterministic weak automaton ([`Translator::build_weak`], [`Translator::weak_portfolio`]).
 //!   Its last member starts `F θ` (θ not co-safety) lazily (the translator's `lazy` flag): the state
 //!   keeps `F θ` pending and an ε-jump into the initial component starts `θ`, so that no state
-//!   tracks several attempts of `θ` at once; kept where it is smaller (`automaton.rs`).
+//!   tracks several attempts of `θ` at once; kept where it is smaller (`automaton.rs`). So is
+//!   the split member ([`Translator::build_split`]): a disjunction translated disjunct by
+//!   disjunct, entered by an ε-jump into each, where the initial component would track the
+//!   disjuncts' product.
 //!
 //! The module owns the construction, from an NNF formula to the raw automaton ([`Raw`]) that
 //! [`crate::automaton`] cleans up. Its files follow the construction's parts:
@@ -33,6 +36,7 @@
 //! - `jumps.rs`: G-set guesses, the μ-substitution and the ε-jumps they yield;
 //! - `accepting.rs`: the accepting component's breakpoint states and their successors;
 //! - `portfolio.rs`: direct starts in the accepting component, with no guess;
+//! - `split.rs`: disjunctions translated disjunct by disjunct, with no product;
 //! - `weak.rs`: obligation formulae as deterministic weak automata, with no guess;
 //! - this file: the shared types, the translator's variable table and [`Translator::build`],
 //!   which explores the parts in that order.
@@ -41,6 +45,7 @@ mod accepting;
 mod initial;
 mod jumps;
 mod portfolio;
+mod split;
 mod weak;
 
 use std::collections::VecDeque;

@@ -103,3 +103,33 @@ pub fn assert_exact_on_lassos(
         );
     }
 }
+
+/// A portfolio member on `formulas`: the default portfolio never has more states than
+/// `without` it, has fewer on some (and fewer in all), and those are exact on 100 random
+/// lassos each, their sequences too.
+pub fn assert_member_only_shrinks(
+    formulas: &[Ltl],
+    without: &automaton_service::Options,
+    rng: &mut impl rand::Rng,
+) {
+    use automaton_service::{Options, translate_ltl};
+    let (mut total, mut without_total, mut smaller) = (0, 0, 0);
+    for f in formulas {
+        let text = f.to_string();
+        let mut ldba = translate_ltl(f, &text, &Options::default()).expect("translation");
+        let other = translate_ltl(f, &text, without).expect("translation");
+        let (n, e) = (ldba.num_live_states(), other.num_live_states());
+        assert!(n <= e, "{text}: {n} states, {e} without the member");
+        if n < e {
+            smaller += 1;
+            assert_exact_on_lassos(&ldba, f, &text, rng, 100);
+            sequences::check_sequences(&text, &mut ldba);
+        }
+        total += n;
+        without_total += e;
+    }
+    assert!(
+        smaller > 0 && total < without_total,
+        "{smaller} smaller, {total} against {without_total}"
+    );
+}
