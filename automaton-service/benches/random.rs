@@ -13,7 +13,8 @@
 //! `RANDOM_NO_WEAK=1` with obligation formulae built by the general construction and
 //! `RANDOM_LAZY=never|always` with `F θ` started only eagerly or only by ε-jumps and
 //! `RANDOM_SPLIT=never|always` with disjunctions never or always translated disjunct by
-//! disjunct (the defaults keep the smaller), for comparison.
+//! disjunct and `RANDOM_SPLIT_STATES=never|always` with states never or always jumping into
+//! their residuals' clauses (the defaults keep the smaller), for comparison.
 
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -88,6 +89,7 @@ fn main() {
             no_weak: std::env::var_os("RANDOM_NO_WEAK").is_some(),
             lazy: member("RANDOM_LAZY"),
             split: member("RANDOM_SPLIT"),
+            split_states: member("RANDOM_SPLIT_STATES"),
             ..Options::default()
         };
         let states = match translate_ltl(f, text, &options) {

@@ -45,13 +45,17 @@ pub struct Options {
     /// Whether a disjunction may be translated disjunct by disjunct, entered by an ε-jump
     /// into each ([`Translator::build_split`]; the default keeps the smaller).
     pub split: LazyStart,
+    /// Whether initial-component states whose residual is a disjunction may jump into its
+    /// clauses instead of tracking them together (`Translator::split_states`; the default
+    /// keeps the smaller).
+    pub split_states: LazyStart,
 }
 
 /// The portfolio's choice for a member that adds ε-jumps to save states: the lazy start
 /// (the eager initial component tracks every attempt of `θ` in `F θ` started so far in one
 /// state, the lazy one waits and offers an ε-jump that starts `θ` now: one attempt per run, no
 /// subsets) and the split (the eager one tracks a disjunction's disjuncts together, the split
-/// one jumps into one of them).
+/// one jumps into one of them, at the start or, splitting states, at every step).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum LazyStart {
     /// Build both and keep the member's automaton where it has fewer states.
@@ -358,7 +362,7 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
             && (raw.states.len() <= MEMBER_MAX_STATES || options.lazy == LazyStart::Always)
             && tr.has_lazy_start(phi)
             && let Some((lazy_raw, lazy_reduced)) =
-                lazy_attempt(&mut tr, phi, &raw, work_before, options)
+                rebuild_attempt(&mut tr, phi, &raw, work_before, options, Rebuild::Lazy)
         {
             // The lazy start is kept only where it is strictly smaller: it adds ε-jumps.
             if options.lazy == LazyStart::Always || lazy_reduced.blocks.count < reduced.blocks.count
@@ -384,6 +388,26 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
                 lazy = false;
             }
         }
+        if options.split_states != LazyStart::Never
+            && (options.split_states == LazyStart::Always
+                || (has_jumps(&reduced) && raw.states.len() <= MEMBER_MAX_STATES))
+            && let Some((split, split_reduced)) = rebuild_attempt(
+                &mut tr,
+                phi,
+                &raw,
+                work_before,
+                options,
+                Rebuild::SplitStates,
+            )
+        {
+            // Like the split of the formula: where the automaton guesses anyway, if smaller.
+            if options.split_states == LazyStart::Always
+                || reachable_blocks(&split, &split_reduced) < reachable_blocks(&raw, &reduced)
+            {
+                (raw, reduced) = (split, split_reduced);
+                lazy = false;
+            }
+        }
         // `finish` reads lazy states back in the lazy convention.
         tr.lazy = lazy;
         Ok(finish(&mut tr, raw, reduced, text, options))
@@ -391,24 +415,43 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
     .map_err(Error::Budget)?
 }
 
-/// The portfolio's lazy member (`Translator::lazy`): `phi` built again with every `F θ`
-/// (θ not co-safety) started by an ε-jump, under [`capped_attempt`]'s caps. Leaves `tr.lazy`
-/// unset.
-fn lazy_attempt(
+/// The portfolio's members that build `phi` again with a construction flag set.
+#[derive(Clone, Copy)]
+enum Rebuild {
+    /// `Translator::lazy`: every `F θ` (θ not co-safety) started by an ε-jump, with a quarter
+    /// of the eager build's work (where it wins it is the cheaper by far: it tracks no subsets
+    /// of attempts).
+    Lazy,
+    /// `Translator::split_states`: every initial-component state whose residual is a
+    /// disjunction jumping into its clauses, with the eager build's whole work allowance.
+    SplitStates,
+}
+
+/// `phi` built again as `member` says, under [`capped_attempt`]'s caps; the flag is unset
+/// afterwards.
+fn rebuild_attempt(
     tr: &mut Translator,
     phi: crate::formula::FormulaId,
     eager: &Raw,
     work_before: u32,
     options: &Options,
+    member: Rebuild,
 ) -> Option<(Raw, Reduced)> {
-    let capped = options.lazy != LazyStart::Always;
-    tr.lazy = true;
-    let caps = Caps {
-        capped,
-        work_divisor: 4,
+    let (choice, work_divisor) = match member {
+        Rebuild::Lazy => (options.lazy, 4),
+        Rebuild::SplitStates => (options.split_states, 1),
     };
+    let caps = Caps {
+        capped: choice != LazyStart::Always,
+        work_divisor,
+    };
+    let set = |tr: &mut Translator, on: bool| match member {
+        Rebuild::Lazy => tr.lazy = on,
+        Rebuild::SplitStates => tr.split_states = on,
+    };
+    set(tr, true);
     let attempt = capped_attempt(tr, eager, work_before, caps, options, |tr| tr.build(phi));
-    tr.lazy = false;
+    set(tr, false);
     attempt
 }
 
@@ -475,8 +518,7 @@ fn capped_attempt(
     };
     let mut inner = outer.clone().with_memory(used.saturating_add(room));
     if capped {
-        // A quarter of the work the eager automaton took: where a member wins, it is the
-        // cheaper by far.
+        // The member's share of the work the eager automaton took.
         inner = inner.with_work(outer.work().saturating_add((work / work_divisor).max(16)));
     }
     if let Some(deadline) = outer.deadline() {

@@ -1,7 +1,7 @@
 //! `automaton-service`: LTL → LDBA → reach-avoid sequences, on the command line.
 //!
 //! ```text
-//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] [--unreduced] [--no-weak] [--lazy smaller|never|always] [--split smaller|never|always] 'FORMULA'
+//! automaton-service ldba --format hoa|dot|json [--no-epsilon] [--exclusive] [--unsimplified] [--unreduced] [--no-weak] [--lazy smaller|never|always] [--split …] [--split-states …] 'FORMULA'
 //! automaton-service sequences 'FORMULA' [--state N] [--exclusive]
 //! automaton-service serve [--connect E] [--listen E] [--config F] [--prefix P] [--workers N]
 //!     [--max-memory 1GB] [--request-time 2s] [--request-memory M] [--cache N] [--cache-memory M]
@@ -168,6 +168,11 @@ struct Common {
     /// `never` or `always`, as for `--lazy`.
     #[arg(long, value_enum, default_value = "smaller")]
     split: LazyStart,
+    /// Whether an initial-component state whose residual is a disjunction may jump into its
+    /// clauses at every step instead of tracking them together: `smaller`, `never` or
+    /// `always`, as for `--lazy`.
+    #[arg(long, value_enum, default_value = "smaller")]
+    split_states: LazyStart,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -185,6 +190,7 @@ impl Common {
             no_weak: self.no_weak,
             lazy: self.lazy,
             split: self.split,
+            split_states: self.split_states,
             ..Options::default()
         };
         if self.exclusive {

@@ -16,12 +16,13 @@ use rand_chacha::ChaCha8Rng;
 #[path = "common/randltl.rs"]
 mod randltl;
 
-/// The lazy member as `lazy` says, without the split member (`tests/split.rs`), so that
+/// The lazy member as `lazy` says, without the split members (`tests/split.rs`), so that
 /// `LazyStart::Never` is the eager construction.
 fn options(lazy: LazyStart) -> Options {
     Options {
         lazy,
         split: LazyStart::Never,
+        split_states: LazyStart::Never,
         ..Options::default()
     }
 }
@@ -79,7 +80,17 @@ fn the_lazy_start_replaces_the_subsets_of_attempts() {
         common::assert_exact_on_lassos(&ldba, &f, formula, &mut rng, 400);
         assert!(check_sequences(formula, &mut ldba) > 0);
         assert_eq!(
-            common::cli_states(formula, &["--lazy", "never", "--split", "never"]),
+            common::cli_states(
+                formula,
+                &[
+                    "--lazy",
+                    "never",
+                    "--split",
+                    "never",
+                    "--split-states",
+                    "never"
+                ]
+            ),
             eager.num_states()
         );
         assert_eq!(common::cli_states(formula, &[]), ldba.num_states());

@@ -94,7 +94,7 @@ fn paper_formulas_are_compact_and_their_sequences_exact() {
     assert!(steps > 1000, "only {steps} sequence steps checked");
 }
 
-/// The portfolio's lazy start of `F θ` and its split of disjunctions never win on the paper's
+/// The portfolio's lazy start of `F θ` and its splits of disjunctions never win on the paper's
 /// formulae, with or without their environments' constraints: their automata, and so the
 /// sequences the policies were trained and evaluated on, are the eager construction's.
 #[test]
@@ -109,6 +109,7 @@ fn paper_formulas_keep_their_eager_automata() {
             let eager = Options {
                 lazy: LazyStart::Never,
                 split: LazyStart::Never,
+                split_states: LazyStart::Never,
                 ..portfolio.clone()
             };
             let (ldba, plain) = (

@@ -1,13 +1,14 @@
-//! The split member of the portfolio (`Options::split`): a disjunction translated disjunct by
-//! disjunct, its start state jumping into each, where one deterministic initial component
-//! would track the disjuncts' product. Checked against exact semantics where it is forced on
-//! every formula with a disjunctive skeleton, for its sequences (the start's ε-jumps stay in
-//! the initial component), and for what the portfolio gains on the benchmark's formulae.
+//! The split members of the portfolio: a disjunction translated disjunct by disjunct, its
+//! start state jumping into each (`Options::split`), and states whose residual is a
+//! disjunction jumping into its clauses at every step (`Options::split_states`), where one
+//! deterministic initial component would track the disjuncts' product. Checked against exact
+//! semantics where each is forced on every formula, for their sequences (ε-jumps inside the
+//! initial component), and for what the portfolio gains on the benchmark's formulae.
 
 mod common;
 
 use automaton_service::semantics::{accepts, holds};
-use automaton_service::{LazyStart, Options, translate, translate_ltl};
+use automaton_service::{Component, LazyStart, Options, translate, translate_ltl};
 use common::sequences::check_sequences;
 use proptest::prelude::*;
 use rand::SeedableRng;
@@ -16,9 +17,19 @@ use rand_chacha::ChaCha8Rng;
 #[path = "common/randltl.rs"]
 mod randltl;
 
+/// The split of the formula as `split` says, without the state split, so that
+/// `LazyStart::Never` is the unsplit construction.
 fn options(split: LazyStart) -> Options {
     Options {
         split,
+        split_states: LazyStart::Never,
+        ..Options::default()
+    }
+}
+
+fn state_options(split_states: LazyStart) -> Options {
+    Options {
+        split_states,
         ..Options::default()
     }
 }
@@ -26,7 +37,7 @@ fn options(split: LazyStart) -> Options {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 1_000, ..ProptestConfig::default() })]
 
-    /// Forced on every formula: the split automaton accepts exactly the models.
+    /// Forced on every formula, each member's automaton accepts exactly the models.
     #[test]
     fn split_automata_accept_exactly_the_models(
         f in common::formula(4, 5),
@@ -34,10 +45,12 @@ proptest! {
     ) {
         let props = common::props(4);
         let text = f.to_string();
-        let ldba = translate_ltl(&f, &text, &options(LazyStart::Always)).expect("translation");
-        for w in &words {
-            let want = holds(&f, &props, w);
-            prop_assert_eq!(accepts(&ldba, &props, w), want, "{} on {:?}", text, w);
+        for forced in [options(LazyStart::Always), state_options(LazyStart::Always)] {
+            let ldba = translate_ltl(&f, &text, &forced).expect("translation");
+            for w in &words {
+                let want = holds(&f, &props, w);
+                prop_assert_eq!(accepts(&ldba, &props, w), want, "{} on {:?}", text, w);
+            }
         }
     }
 }
@@ -77,7 +90,7 @@ fn the_split_replaces_the_product_of_disjuncts() {
         common::assert_exact_on_lassos(&ldba, &f, formula, &mut rng, 400);
         assert!(check_sequences(formula, &mut ldba) > 0);
         assert_eq!(
-            common::cli_states(formula, &["--split", "never"]),
+            common::cli_states(formula, &["--split", "never", "--split-states", "never"]),
             eager.num_states()
         );
         assert_eq!(common::cli_states(formula, &[]), ldba.num_states());
@@ -93,4 +106,53 @@ fn the_portfolio_keeps_the_smaller_split_and_exact() {
     let mut rng = ChaCha8Rng::seed_from_u64(13);
     let formulas = randltl::random_formulas(9, 200);
     common::assert_member_only_shrinks(&formulas, &options(LazyStart::Never), &mut rng);
+}
+
+/// Disjunctions that appear after a letter: `a U (F G b | X X X c)` is 13 states with
+/// the split of the formula alone, 9 with states that jump into their residual's clauses
+/// (Spot's `ltl2tgba -D -B` 7); `F G a | F (b & X X c)` 6, split states 5 (Spot 5). Exact,
+/// their sequences too, some state other than the start jumps into the initial component, and
+/// the CLI's `--split-states never` gives the others.
+#[test]
+fn split_states_jump_into_their_clauses() {
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    for (formula, unsplit_states, split_states) in [
+        ("a U (F G b | X X X c)", 13, 9),
+        ("F G a | F (b & X X c)", 6, 5),
+    ] {
+        let f = proto::parse_ltl(formula).unwrap();
+        let mut ldba = translate(formula, &Options::default()).unwrap();
+        let unsplit = translate(formula, &state_options(LazyStart::Never)).unwrap();
+        assert_eq!(
+            (unsplit.num_live_states(), ldba.num_live_states()),
+            (unsplit_states, split_states),
+            "{formula}"
+        );
+        assert!(
+            ldba.states
+                .iter()
+                .enumerate()
+                .any(|(i, s)| i != ldba.initial
+                    && s.component == Component::Initial
+                    && s.epsilon
+                        .iter()
+                        .any(|&t| ldba.states[t].component == Component::Initial)),
+            "{formula}"
+        );
+        common::assert_exact_on_lassos(&ldba, &f, formula, &mut rng, 400);
+        assert!(check_sequences(formula, &mut ldba) > 0);
+        assert_eq!(
+            common::cli_states(formula, &["--split-states", "never"]),
+            unsplit.num_states()
+        );
+    }
+}
+
+/// The state-split member on formulae of the benchmark's generator (another seed): never
+/// larger, smaller on some, those exact.
+#[test]
+fn the_portfolio_keeps_the_smaller_split_states_and_exact() {
+    let mut rng = ChaCha8Rng::seed_from_u64(19);
+    let formulas = randltl::random_formulas(10, 200);
+    common::assert_member_only_shrinks(&formulas, &state_options(LazyStart::Never), &mut rng);
 }

@@ -159,12 +159,15 @@ proptest! {
 }
 
 /// The CLI's `--no-weak` builds obligations by the general construction: a case of the
-/// benchmark's set has more states with it (without the split member, which brings that one
+/// benchmark's set has more states with it (without the split members, which bring that one
 /// down to the weak automaton's size with ε-jumps).
 #[test]
 fn the_cli_builds_obligations_weak_unless_asked_not_to() {
     let formula = "(F d <-> F a M b) | (!!(a W b) <-> G c)";
     let weak = common::cli_states(formula, &[]);
-    let general = common::cli_states(formula, &["--no-weak", "--split", "never"]);
+    let general = common::cli_states(
+        formula,
+        &["--no-weak", "--split", "never", "--split-states", "never"],
+    );
     assert!(weak < general, "{weak} states weak, {general} general");
 }

@@ -28,7 +28,9 @@
 //!   tracks several attempts of `θ` at once; kept where it is smaller (`automaton.rs`). So is
 //!   the split member ([`Translator::build_split`]): a disjunction translated disjunct by
 //!   disjunct, entered by an ε-jump into each, where the initial component would track the
-//!   disjuncts' product.
+//!   disjuncts' product; and the state-split member (the translator's `split_states` flag):
+//!   the same choice at every step, a state whose residual is a disjunction reading its
+//!   first clause's letters and jumping into the others.
 //!
 //! The module owns the construction, from an NNF formula to the raw automaton ([`Raw`]) that
 //! [`crate::automaton`] cleans up. Its files follow the construction's parts:
@@ -36,7 +38,8 @@
 //! - `jumps.rs`: G-set guesses, the μ-substitution and the ε-jumps they yield;
 //! - `accepting.rs`: the accepting component's breakpoint states and their successors;
 //! - `portfolio.rs`: direct starts in the accepting component, with no guess;
-//! - `split.rs`: disjunctions translated disjunct by disjunct, with no product;
+//! - `split.rs`: disjunctions translated disjunct by disjunct, or split state by state, with
+//!   no product;
 //! - `weak.rs`: obligation formulae as deterministic weak automata, with no guess;
 //! - this file: the shared types, the translator's variable table and [`Translator::build`],
 //!   which explores the parts in that order.
@@ -173,6 +176,9 @@ pub struct Translator {
     /// `F θ` as a pending obligation and an ε-jump starts `θ` ([`Translator::lazy_jumps`]),
     /// instead of tracking every attempt of `θ` started so far.
     pub(crate) lazy: bool,
+    /// Whether initial-component states whose residual is a disjunction jump into its
+    /// clauses instead of tracking them together ([`Translator::state_clauses`]).
+    pub(crate) split_states: bool,
     /// The variables of lazily started `F θ`, distinct from the eager variable of `F θ`
     /// (which `X F θ` shares): by formula, and the set of them.
     lazy_var: FxHashMap<FormulaId, u32>,
@@ -212,6 +218,7 @@ impl Translator {
             weak: true,
             cof_memo: FxHashMap::default(),
             lazy: false,
+            split_states: false,
             lazy_var: FxHashMap::default(),
             lazy_vars: FxHashSet::default(),
             lazy_unfold_memo: FxHashMap::default(),
@@ -390,25 +397,36 @@ impl Translator {
                 break;
             };
             initial_ids.push(i);
+            // ε-jumps within the initial component: a split state reads its first clause's
+            // letters and jumps into the others; a lazy state starts its pending `F θ`.
+            let mut letters_of = q;
+            let mut jumps = Vec::new();
+            if self.split_states
+                && let Some((first, rest)) = self.state_clauses(raw.residual[i], q)
+            {
+                letters_of = first;
+                jumps = rest;
+            }
             if self.lazy {
-                for t in self.lazy_jumps(q) {
-                    let j = add(
-                        self.bdd.meter(),
-                        &mut raw,
-                        &mut index,
-                        &mut queue,
-                        StateKey::Initial(t),
-                        None,
-                    )?;
-                    // Blocking is an economy of jumps; an ε-entered state may always jump.
-                    unblocked.insert(j);
-                    if !raw.epsilon[i].contains(&j) {
-                        self.bdd.meter().charge(2 * size_of::<usize>());
-                        raw.epsilon[i].push(j);
-                    }
+                jumps.extend(self.lazy_jumps(q));
+            }
+            for t in jumps {
+                let j = add(
+                    self.bdd.meter(),
+                    &mut raw,
+                    &mut index,
+                    &mut queue,
+                    StateKey::Initial(t),
+                    None,
+                )?;
+                // Blocking is an economy of jumps; an ε-entered state may always jump.
+                unblocked.insert(j);
+                if !raw.epsilon[i].contains(&j) {
+                    self.bdd.meter().charge(2 * size_of::<usize>());
+                    raw.epsilon[i].push(j);
                 }
             }
-            for succ in self.af_successors(q) {
+            for succ in self.af_successors(letters_of) {
                 let safe = self.is_safety_state(succ.state);
                 let origin = None;
                 let j = add(
@@ -435,8 +453,10 @@ impl Translator {
         }
 
         if !raw.deterministic_by_construction {
-            let cyclic = cyclic_states(&raw, &initial_ids);
-            let region = if self.weak {
+            // Split states' runs may cycle through their ε-jumps; their letters are not their
+            // formulae's after-function, so no SCC verdict marks them (the obligation region).
+            let cyclic = cyclic_states(&raw, &initial_ids, self.split_states);
+            let region = if self.weak && !self.split_states {
                 self.obligation_region(&mut raw, &initial_ids)
             } else {
                 FxHashSet::default()
@@ -494,20 +514,23 @@ impl Translator {
     }
 }
 
-/// States of `ids` that lie on a cycle of the letter-edge graph restricted to `ids`.
-fn cyclic_states(raw: &Raw, ids: &[usize]) -> FxHashSet<usize> {
+/// States of `ids` that lie on a cycle of the letter-edge graph restricted to `ids` (with
+/// `with_epsilon`, of the graph of letter edges and ε-jumps).
+fn cyclic_states(raw: &Raw, ids: &[usize], with_epsilon: bool) -> FxHashSet<usize> {
     let set: FxHashSet<usize> = ids.iter().copied().collect();
     let succ = |i: usize| -> Vec<usize> {
+        let jumps = raw.epsilon[i].iter().filter(|_| with_epsilon);
         raw.edges[i]
             .iter()
             .map(|e| e.to)
+            .chain(jumps.copied())
             .filter(|t| set.contains(t))
             .collect()
     };
     let comps = crate::graph::tarjan(ids, succ);
     let mut out = FxHashSet::default();
     for comp in comps {
-        if comp.len() > 1 || raw.edges[comp[0]].iter().any(|e| e.to == comp[0]) {
+        if comp.len() > 1 || succ(comp[0]).contains(&comp[0]) {
             out.extend(comp);
         }
     }

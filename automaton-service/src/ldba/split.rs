@@ -8,8 +8,13 @@
 //! letter edges and jumps into each other disjunct's automaton; nothing enters it again, so it
 //! accepts `L(φ) = ⋃ L(clause)` and every other state keeps its language. The accepting
 //! components stay deterministic and closed: the automaton is still limit-deterministic.
+//!
+//! The state-split member makes the same choice after every letter: an initial-component
+//! state whose residual has several clauses reads the first clause's letters and jumps into
+//! the others' states ([`Translator::state_clauses`]).
 
 use super::{Raw, StateKey, TranslateError, Translator};
+use crate::bdd::{FALSE, Node, TRUE};
 use crate::formula::{FormulaId, Node as N};
 
 /// Most clauses a split may have: each is a translation of its own.
@@ -173,5 +178,49 @@ impl Translator {
         let mut seen = rustc_hash::FxHashSet::default();
         raw.epsilon[0].retain(|&t| seen.insert(t));
         Ok(raw)
+    }
+
+    /// The clauses of a state's residual, as states: the first, whose letters a split state
+    /// reads, and the others, which it jumps into (the split member's
+    /// [`Translator::split_states`], the tableau's choice of a disjunct at every step).
+    /// `None` where the residual (one that leads to `q`) has one clause, or more than
+    /// [`MAX_CLAUSES`], or a clause that is `q` itself. Sound and complete because the clauses'
+    /// languages make up `q`'s: `L(q) = L(r) = ⋃ L(c)` for a residual `r` of `q` with prime
+    /// implicants `c` (states are monotone in their temporal variables).
+    pub(super) fn state_clauses(
+        &mut self,
+        residual: Option<Node>,
+        q: Node,
+    ) -> Option<(Node, Vec<Node>)> {
+        let r = residual?;
+        let (cubes, _) = self.bdd.isop(r, r);
+        if cubes.len() < 2 || cubes.len() > MAX_CLAUSES {
+            return None;
+        }
+        let mut states: Vec<Node> = Vec::with_capacity(cubes.len());
+        for cube in cubes {
+            self.bdd.meter().tick();
+            let mut c = TRUE;
+            for (v, positive) in cube {
+                let mut l = self.bdd.var(v);
+                if !positive {
+                    l = self.bdd.not(l);
+                }
+                c = self.bdd.and(c, l);
+            }
+            let t = self.af_residual(c);
+            let t = self.simplified_state(t);
+            if t == q {
+                return None;
+            }
+            if t != FALSE && !states.contains(&t) {
+                states.push(t);
+            }
+        }
+        if states.len() < 2 {
+            return None;
+        }
+        let first = states.remove(0);
+        Some((first, states))
     }
 }
