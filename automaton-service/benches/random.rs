@@ -20,7 +20,7 @@ use std::io::Write;
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use automaton_service::{LazyStart, Options, translate_ltl};
+use automaton_service::{Member, Options, translate_ltl};
 use proto::Ltl;
 
 #[path = "../tests/common/randltl.rs"]
@@ -205,10 +205,10 @@ fn main() {
 
 /// A portfolio member's choice from the environment: `never`, `always`, or the default
 /// `smaller`.
-fn member(var: &str) -> LazyStart {
+fn member(var: &str) -> Member {
     match std::env::var(var).as_deref() {
-        Ok("never") => LazyStart::Never,
-        Ok("always") => LazyStart::Always,
-        _ => LazyStart::Smaller,
+        Ok("never") => Member::Never,
+        Ok("always") => Member::Always,
+        _ => Member::Smaller,
     }
 }

@@ -40,15 +40,15 @@ pub struct Options {
     /// weak automata (for comparison; the default builds them weak).
     pub no_weak: bool,
     /// Whether `F θ` (θ not co-safety) may be started by an ε-jump in the initial component
-    /// instead of eagerly by the after-function ([`LazyStart`]; the default keeps the smaller).
-    pub lazy: LazyStart,
+    /// instead of eagerly by the after-function ([`Member`]; the default keeps the smaller).
+    pub lazy: Member,
     /// Whether a disjunction may be translated disjunct by disjunct, entered by an ε-jump
     /// into each ([`Translator::build_split`]; the default keeps the smaller).
-    pub split: LazyStart,
+    pub split: Member,
     /// Whether initial-component states whose residual is a disjunction may jump into its
     /// clauses instead of tracking them together (`Translator::split_states`; the default
     /// keeps the smaller).
-    pub split_states: LazyStart,
+    pub split_states: Member,
 }
 
 /// The portfolio's choice for a member that adds ε-jumps to save states: the lazy start
@@ -57,7 +57,7 @@ pub struct Options {
 /// subsets) and the split (the eager one tracks a disjunction's disjuncts together, the split
 /// one jumps into one of them, at the start or, splitting states, at every step).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
-pub enum LazyStart {
+pub enum Member {
     /// Build both and keep the member's automaton where it has fewer states.
     #[default]
     Smaller,
@@ -357,39 +357,38 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
             }
         }
         let mut lazy = false;
-        if options.lazy != LazyStart::Never
+        if options.lazy != Member::Never
             && !raw.deterministic_by_construction
-            && (raw.states.len() <= MEMBER_MAX_STATES || options.lazy == LazyStart::Always)
+            && (raw.states.len() <= MEMBER_MAX_STATES || options.lazy == Member::Always)
             && tr.has_lazy_start(phi)
             && let Some((lazy_raw, lazy_reduced)) =
                 rebuild_attempt(&mut tr, phi, &raw, work_before, options, Rebuild::Lazy)
         {
             // The lazy start is kept only where it is strictly smaller: it adds ε-jumps.
-            if options.lazy == LazyStart::Always || lazy_reduced.blocks.count < reduced.blocks.count
-            {
+            if options.lazy == Member::Always || lazy_reduced.blocks.count < reduced.blocks.count {
                 (raw, reduced) = (lazy_raw, lazy_reduced);
                 lazy = true;
             }
         }
-        if options.split != LazyStart::Never
-            && (options.split == LazyStart::Always || has_jumps(&reduced))
-            && (raw.states.len() <= MEMBER_MAX_STATES || options.split == LazyStart::Always)
+        // The splits are tried only where the automaton guesses anyway (a deterministic one
+        // stays deterministic, so its policy never guesses), and kept only where strictly
+        // smaller by reachable states, like the lazy start: they add ε-jumps.
+        let mut size = reachable_blocks(&raw, &reduced);
+        if options.split != Member::Never
+            && (options.split == Member::Always || has_jumps(&reduced))
+            && (raw.states.len() <= MEMBER_MAX_STATES || options.split == Member::Always)
             && let Some(clauses) = tr.disjuncts(phi)
             && let Some((split, split_reduced)) =
                 split_attempt(&mut tr, phi, &clauses, &raw, work_before, options)
         {
-            // Tried only where the automaton guesses anyway (a deterministic one stays
-            // deterministic, so its policy never guesses), and kept only where strictly
-            // smaller, like the lazy start: it adds ε-jumps.
-            if options.split == LazyStart::Always
-                || reachable_blocks(&split, &split_reduced) < reachable_blocks(&raw, &reduced)
-            {
-                (raw, reduced) = (split, split_reduced);
+            let split_size = reachable_blocks(&split, &split_reduced);
+            if options.split == Member::Always || split_size < size {
+                (raw, reduced, size) = (split, split_reduced, split_size);
                 lazy = false;
             }
         }
-        if options.split_states != LazyStart::Never
-            && (options.split_states == LazyStart::Always
+        if options.split_states != Member::Never
+            && (options.split_states == Member::Always
                 || (has_jumps(&reduced) && raw.states.len() <= MEMBER_MAX_STATES))
             && let Some((split, split_reduced)) = rebuild_attempt(
                 &mut tr,
@@ -399,14 +398,11 @@ pub fn translate_ltl(ltl: &Ltl, text: &str, options: &Options) -> Result<Ldba, E
                 options,
                 Rebuild::SplitStates,
             )
+            && (options.split_states == Member::Always
+                || reachable_blocks(&split, &split_reduced) < size)
         {
-            // Like the split of the formula: where the automaton guesses anyway, if smaller.
-            if options.split_states == LazyStart::Always
-                || reachable_blocks(&split, &split_reduced) < reachable_blocks(&raw, &reduced)
-            {
-                (raw, reduced) = (split, split_reduced);
-                lazy = false;
-            }
+            (raw, reduced) = (split, split_reduced);
+            lazy = false;
         }
         // `finish` reads lazy states back in the lazy convention.
         tr.lazy = lazy;
@@ -442,7 +438,7 @@ fn rebuild_attempt(
         Rebuild::SplitStates => (options.split_states, 1),
     };
     let caps = Caps {
-        capped: choice != LazyStart::Always,
+        capped: choice != Member::Always,
         work_divisor,
     };
     let set = |tr: &mut Translator, on: bool| match member {
@@ -465,7 +461,7 @@ fn split_attempt(
     work_before: u32,
     options: &Options,
 ) -> Option<(Raw, Reduced)> {
-    let capped = options.split != LazyStart::Always;
+    let capped = options.split != Member::Always;
     // The clauses' automata cost about what the eager one did where the split wins (it saves
     // a product, not a subset construction): the eager build's work, not a quarter of it.
     let caps = Caps {
@@ -480,7 +476,7 @@ fn split_attempt(
 /// How far a portfolio member may go before [`capped_attempt`] gives it up.
 #[derive(Clone, Copy)]
 struct Caps {
-    /// Whether any cap but the request's budget applies (not for `LazyStart::Always`).
+    /// Whether any cap but the request's budget applies (not for `Member::Always`).
     capped: bool,
     /// The member's share of the eager build's work: one over this.
     work_divisor: u32,
@@ -551,9 +547,9 @@ fn capped_attempt(
     attempt.ok().flatten()
 }
 
-/// Eager automata above this many raw states get no lazy or split attempt: on the
-/// random-formula benchmark the lazy member never won there, and building it doubled the
-/// slowest translation.
+/// Eager automata above this many raw states get no lazy, split or split-states attempt
+/// (except with [`Member::Always`]): on the random-formula benchmark the lazy member never
+/// won there, and building it doubled the slowest translation.
 const MEMBER_MAX_STATES: usize = 4096;
 
 /// The raw automaton's live part and its quotient: passes 1–3b below.
@@ -777,13 +773,8 @@ fn language_quotient(tr: &mut Translator, graph: &mut LiveGraph, blocks: &Blocks
     crate::reduce::reduce(tr, &mut q);
     // The eager guesses' redirected letters, onto the representatives' edges.
     for &(b, letters, c) in &q.redirected {
-        let mut out = std::mem::take(&mut graph.edges[rep[b]]);
-        for e in out.iter_mut() {
-            e.2 = tr.bdd.diff(e.2, letters);
-        }
-        out.retain(|e| e.2 != FALSE);
-        add_edge(tr, &mut out, (rep[c], false, letters));
-        graph.edges[rep[b]] = out;
+        // A deterministic state reads the letters on one edge only: the one they leave by.
+        crate::reduce::redirect_letters(tr, &mut graph.edges[rep[b]], |_| true, letters, rep[c]);
     }
     // Renumber the kept blocks; write the kept jumps back into the representatives.
     let mut new_id: Vec<usize> = vec![usize::MAX; blocks.count];

@@ -45,7 +45,7 @@ pub mod service;
 pub mod simplify;
 
 pub use automaton::{
-    Component, Edge, Error, LazyStart, Ldba, Options, OutsideAlphabet, State, Step, translate,
+    Component, Edge, Error, Ldba, Member, Options, OutsideAlphabet, State, Step, translate,
     translate_ltl,
 };
 pub use budget::{Budget, Exceeded, Meter};

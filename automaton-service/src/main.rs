@@ -18,7 +18,7 @@ use automaton_service::alloc::CountingAllocator;
 use automaton_service::budget::{parse_bytes, parse_duration};
 use automaton_service::output::{dot, hoa, json};
 use automaton_service::service::{AutomatonService, ServiceConfig};
-use automaton_service::{Error, LazyStart, Ldba, Options, SequenceOptions, translate};
+use automaton_service::{Error, Ldba, Member, Options, SequenceOptions, translate};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use proto::BoolFormula;
 use proto::Constraint;
@@ -162,17 +162,17 @@ struct Common {
     /// `smaller` keeps whichever automaton is smaller, `never` builds the eager one only,
     /// `always` the lazy one (to compare sizes).
     #[arg(long, value_enum, default_value = "smaller")]
-    lazy: LazyStart,
+    lazy: Member,
     /// Whether a disjunction may be translated disjunct by disjunct, entered by an ε-jump
     /// into each, instead of as one initial component that tracks them together: `smaller`,
     /// `never` or `always`, as for `--lazy`.
     #[arg(long, value_enum, default_value = "smaller")]
-    split: LazyStart,
+    split: Member,
     /// Whether an initial-component state whose residual is a disjunction may jump into its
     /// clauses at every step instead of tracking them together: `smaller`, `never` or
     /// `always`, as for `--lazy`.
     #[arg(long, value_enum, default_value = "smaller")]
-    split_states: LazyStart,
+    split_states: Member,
 }
 
 #[derive(Clone, Copy, ValueEnum)]

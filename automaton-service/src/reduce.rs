@@ -109,6 +109,24 @@ pub(crate) fn add_edge(
     }
 }
 
+/// Sends `letters` of the edges of `edges` that `from` selects to `target` instead (unmarked):
+/// the write of a redirect, on blocks and on the states they stand for alike.
+pub(crate) fn redirect_letters(
+    tr: &mut Translator,
+    edges: &mut Vec<(usize, bool, Node)>,
+    from: impl Fn(&(usize, bool, Node)) -> bool,
+    letters: Node,
+    target: usize,
+) {
+    for e in edges.iter_mut() {
+        if from(e) {
+            e.2 = tr.bdd.diff(e.2, letters);
+        }
+    }
+    edges.retain(|e| e.2 != FALSE);
+    add_edge(tr, edges, (target, false, letters));
+}
+
 /// The block standing for `b` under the merges of `alias`.
 fn find(alias: &[usize], mut b: usize) -> usize {
     if b == SINK {
@@ -755,13 +773,8 @@ fn move_letters(
     letters: Node,
 ) {
     let mut edges = std::mem::take(&mut q.edges[b]);
-    for e in edges.iter_mut() {
-        if !e.1 && e.0 != SINK && q.find(e.0) == p {
-            e.2 = tr.bdd.diff(e.2, letters);
-        }
-    }
-    edges.retain(|e| e.2 != FALSE);
-    add_edge(tr, &mut edges, (c, false, letters));
+    let into_p = |e: &(usize, bool, Node)| !e.1 && e.0 != SINK && q.find(e.0) == p;
+    redirect_letters(tr, &mut edges, into_p, letters, c);
     q.edges[b] = edges;
     q.redirected.push((b, letters, c));
 }

@@ -1,4 +1,4 @@
-//! The lazy start of `F θ` (`LazyStart`): the initial-component state keeps `F θ` pending and
+//! The lazy start of `F θ` (`Options::lazy`): the initial-component state keeps `F θ` pending and
 //! an ε-jump starts `θ`, instead of one state tracking every attempt of `θ` started so far.
 //! Checked against exact semantics where it is forced on every formula that has such an
 //! `F θ`, for the exactness of its sequences (ε-jumps inside the initial component now), and
@@ -7,7 +7,7 @@
 mod common;
 
 use automaton_service::semantics::{accepts, holds};
-use automaton_service::{LazyStart, Options, translate, translate_ltl};
+use automaton_service::{Member, Options, translate, translate_ltl};
 use common::sequences::check_sequences;
 use proptest::prelude::*;
 use rand::SeedableRng;
@@ -17,12 +17,12 @@ use rand_chacha::ChaCha8Rng;
 mod randltl;
 
 /// The lazy member as `lazy` says, without the split members (`tests/split.rs`), so that
-/// `LazyStart::Never` is the eager construction.
-fn options(lazy: LazyStart) -> Options {
+/// `Member::Never` is the eager construction.
+fn options(lazy: Member) -> Options {
     Options {
         lazy,
-        split: LazyStart::Never,
-        split_states: LazyStart::Never,
+        split: Member::Never,
+        split_states: Member::Never,
         ..Options::default()
     }
 }
@@ -38,7 +38,7 @@ proptest! {
     ) {
         let props = common::props(4);
         let text = f.to_string();
-        let ldba = translate_ltl(&f, &text, &options(LazyStart::Always)).expect("translation");
+        let ldba = translate_ltl(&f, &text, &options(Member::Always)).expect("translation");
         for w in &words {
             let want = holds(&f, &props, w);
             prop_assert_eq!(accepts(&ldba, &props, w), want, "{} on {:?}", text, w);
@@ -63,7 +63,7 @@ fn the_lazy_start_replaces_the_subsets_of_attempts() {
     ] {
         let f = proto::parse_ltl(formula).unwrap();
         let mut ldba = translate(formula, &Options::default()).unwrap();
-        let eager = translate(formula, &options(LazyStart::Never)).unwrap();
+        let eager = translate(formula, &options(Member::Never)).unwrap();
         assert_eq!(
             (eager.num_live_states(), ldba.num_live_states()),
             (eager_states, lazy_states),
@@ -103,5 +103,5 @@ fn the_lazy_start_replaces_the_subsets_of_attempts() {
 fn the_portfolio_keeps_the_smaller_and_exact() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let formulas = randltl::random_formulas(7, 200);
-    common::assert_member_only_shrinks(&formulas, &options(LazyStart::Never), &mut rng);
+    common::assert_member_only_shrinks(&formulas, &options(Member::Never), &mut rng);
 }

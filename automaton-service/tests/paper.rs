@@ -10,7 +10,7 @@
 
 mod common;
 
-use automaton_service::{LazyStart, Options, translate};
+use automaton_service::{Member, Options, translate};
 use common::sequences::check_sequences;
 use proto::Constraint;
 use proto::Proposition;
@@ -107,9 +107,9 @@ fn paper_formulas_keep_their_eager_automata() {
                 ..Options::default()
             };
             let eager = Options {
-                lazy: LazyStart::Never,
-                split: LazyStart::Never,
-                split_states: LazyStart::Never,
+                lazy: Member::Never,
+                split: Member::Never,
+                split_states: Member::Never,
                 ..portfolio.clone()
             };
             let (ldba, plain) = (

@@ -8,7 +8,7 @@
 mod common;
 
 use automaton_service::semantics::{accepts, holds};
-use automaton_service::{Component, LazyStart, Options, translate, translate_ltl};
+use automaton_service::{Component, Member, Options, translate, translate_ltl};
 use common::sequences::check_sequences;
 use proptest::prelude::*;
 use rand::SeedableRng;
@@ -18,16 +18,16 @@ use rand_chacha::ChaCha8Rng;
 mod randltl;
 
 /// The split of the formula as `split` says, without the state split, so that
-/// `LazyStart::Never` is the unsplit construction.
-fn options(split: LazyStart) -> Options {
+/// `Member::Never` is the unsplit construction.
+fn options(split: Member) -> Options {
     Options {
         split,
-        split_states: LazyStart::Never,
+        split_states: Member::Never,
         ..Options::default()
     }
 }
 
-fn state_options(split_states: LazyStart) -> Options {
+fn state_options(split_states: Member) -> Options {
     Options {
         split_states,
         ..Options::default()
@@ -45,7 +45,7 @@ proptest! {
     ) {
         let props = common::props(4);
         let text = f.to_string();
-        for forced in [options(LazyStart::Always), state_options(LazyStart::Always)] {
+        for forced in [options(Member::Always), state_options(Member::Always)] {
             let ldba = translate_ltl(&f, &text, &forced).expect("translation");
             for w in &words {
                 let want = holds(&f, &props, w);
@@ -72,7 +72,7 @@ fn the_split_replaces_the_product_of_disjuncts() {
     ] {
         let f = proto::parse_ltl(formula).unwrap();
         let mut ldba = translate(formula, &Options::default()).unwrap();
-        let eager = translate(formula, &options(LazyStart::Never)).unwrap();
+        let eager = translate(formula, &options(Member::Never)).unwrap();
         assert_eq!(
             (eager.num_live_states(), ldba.num_live_states()),
             (eager_states, split_states),
@@ -105,7 +105,7 @@ fn the_split_replaces_the_product_of_disjuncts() {
 fn the_portfolio_keeps_the_smaller_split_and_exact() {
     let mut rng = ChaCha8Rng::seed_from_u64(13);
     let formulas = randltl::random_formulas(9, 200);
-    common::assert_member_only_shrinks(&formulas, &options(LazyStart::Never), &mut rng);
+    common::assert_member_only_shrinks(&formulas, &options(Member::Never), &mut rng);
 }
 
 /// Disjunctions that appear after a letter: `a U (F G b | X X X c)` is 13 states with
@@ -122,7 +122,7 @@ fn split_states_jump_into_their_clauses() {
     ] {
         let f = proto::parse_ltl(formula).unwrap();
         let mut ldba = translate(formula, &Options::default()).unwrap();
-        let unsplit = translate(formula, &state_options(LazyStart::Never)).unwrap();
+        let unsplit = translate(formula, &state_options(Member::Never)).unwrap();
         assert_eq!(
             (unsplit.num_live_states(), ldba.num_live_states()),
             (unsplit_states, split_states),
@@ -154,5 +154,5 @@ fn split_states_jump_into_their_clauses() {
 fn the_portfolio_keeps_the_smaller_split_states_and_exact() {
     let mut rng = ChaCha8Rng::seed_from_u64(19);
     let formulas = randltl::random_formulas(10, 200);
-    common::assert_member_only_shrinks(&formulas, &state_options(LazyStart::Never), &mut rng);
+    common::assert_member_only_shrinks(&formulas, &state_options(Member::Never), &mut rng);
 }

@@ -324,34 +324,7 @@ impl Translator {
         }
         self.compute_one_shot(phi);
         let info = self.arena.info(phi);
-        let mut raw = Raw::empty(false);
-        let mut index: FxHashMap<StateKey, usize> = FxHashMap::default();
-        let mut queue: VecDeque<usize> = VecDeque::new();
-        let max_states = self.limits.max_states;
-        let add = |meter: &Meter,
-                   raw: &mut Raw,
-                   index: &mut FxHashMap<StateKey, usize>,
-                   queue: &mut VecDeque<usize>,
-                   key: StateKey,
-                   origin: Option<FormulaId>|
-         -> Result<usize, TranslateError> {
-            if let Some(&i) = index.get(&key) {
-                return Ok(i);
-            }
-            if raw.states.len() >= max_states {
-                return Err(TranslateError::TooManyStates(max_states));
-            }
-            meter.charge(state_bytes(&key));
-            let i = raw.states.len();
-            raw.states.push(key.clone());
-            raw.edges.push(Vec::new());
-            raw.epsilon.push(Vec::new());
-            raw.origin.push(origin);
-            raw.residual.push(None);
-            index.insert(key, i);
-            queue.push_back(i);
-            Ok(i)
-        };
+        let mut auto = Explored::new(self.limits.max_states);
 
         let direct = if info.safety || info.cosafety {
             None
@@ -359,27 +332,13 @@ impl Translator {
             self.direct_start(phi)
         };
         if let Some(start) = direct {
-            raw.deterministic_by_construction = true;
-            raw.initial = add(
-                self.bdd.meter(),
-                &mut raw,
-                &mut index,
-                &mut queue,
-                StateKey::Accepting(start),
-                Some(phi),
-            )?;
+            auto.raw.deterministic_by_construction = true;
+            auto.raw.initial = auto.add(self.bdd.meter(), StateKey::Accepting(start), Some(phi))?;
         } else {
             let q0 = self.unfold_initial(phi);
             let q0 = self.simplified_state(q0);
-            raw.deterministic_by_construction = info.safety || info.cosafety;
-            raw.initial = add(
-                self.bdd.meter(),
-                &mut raw,
-                &mut index,
-                &mut queue,
-                StateKey::Initial(q0),
-                Some(phi),
-            )?;
+            auto.raw.deterministic_by_construction = info.safety || info.cosafety;
+            auto.raw.initial = auto.add(self.bdd.meter(), StateKey::Initial(q0), Some(phi))?;
         }
 
         // Explore the initial component first: jumps need its SCCs. `unblocked[i]`: state i
@@ -388,12 +347,12 @@ impl Translator {
         let mut unblocked: FxHashSet<usize> = FxHashSet::default();
         let phi_next = self.next_bdd(phi);
         if !self.owes_one_shot(phi_next) {
-            unblocked.insert(raw.initial);
+            unblocked.insert(auto.raw.initial);
         }
-        while let Some(i) = queue.pop_front() {
-            let StateKey::Initial(q) = raw.states[i].clone() else {
+        while let Some(i) = auto.queue.pop_front() {
+            let StateKey::Initial(q) = auto.raw.states[i].clone() else {
                 // Accepting states (direct start) are explored below.
-                queue.push_front(i);
+                auto.queue.push_front(i);
                 break;
             };
             initial_ids.push(i);
@@ -402,7 +361,7 @@ impl Translator {
             let mut letters_of = q;
             let mut jumps = Vec::new();
             if self.split_states
-                && let Some((first, rest)) = self.state_clauses(raw.residual[i], q)
+                && let Some((first, rest)) = self.state_clauses(auto.raw.residual[i], q)
             {
                 letters_of = first;
                 jumps = rest;
@@ -411,58 +370,40 @@ impl Translator {
                 jumps.extend(self.lazy_jumps(q));
             }
             for t in jumps {
-                let j = add(
-                    self.bdd.meter(),
-                    &mut raw,
-                    &mut index,
-                    &mut queue,
-                    StateKey::Initial(t),
-                    None,
-                )?;
+                let j = auto.add(self.bdd.meter(), StateKey::Initial(t), None)?;
                 // Blocking is an economy of jumps; an ε-entered state may always jump.
                 unblocked.insert(j);
-                if !raw.epsilon[i].contains(&j) {
-                    self.bdd.meter().charge(2 * size_of::<usize>());
-                    raw.epsilon[i].push(j);
-                }
+                auto.push_jump(self.bdd.meter(), i, j);
             }
             for succ in self.af_successors(letters_of) {
-                let safe = self.is_safety_state(succ.state);
-                let origin = None;
-                let j = add(
-                    self.bdd.meter(),
-                    &mut raw,
-                    &mut index,
-                    &mut queue,
-                    StateKey::Initial(succ.state),
-                    origin,
-                )?;
-                if raw.residual[j].is_none() {
-                    raw.residual[j] = Some(succ.residual);
+                let accepting = self.is_safety_state(succ.state);
+                let j = auto.add(self.bdd.meter(), StateKey::Initial(succ.state), None)?;
+                if auto.raw.residual[j].is_none() {
+                    auto.raw.residual[j] = Some(succ.residual);
                 }
                 if succ.unblocked {
                     unblocked.insert(j);
                 }
-                self.bdd.meter().charge(EDGE_BYTES);
-                raw.edges[i].push(RawEdge {
+                let edge = RawEdge {
                     label: succ.label,
                     to: j,
-                    accepting: safe,
-                });
+                    accepting,
+                };
+                auto.push_edge(self.bdd.meter(), i, edge);
             }
         }
 
-        if !raw.deterministic_by_construction {
+        if !auto.raw.deterministic_by_construction {
             // Split states' runs may cycle through their ε-jumps; their letters are not their
             // formulae's after-function, so no SCC verdict marks them (the obligation region).
-            let cyclic = cyclic_states(&raw, &initial_ids, self.split_states);
+            let cyclic = cyclic_states(&auto.raw, &initial_ids, self.split_states);
             let region = if self.weak && !self.split_states {
-                self.obligation_region(&mut raw, &initial_ids)
+                self.obligation_region(&mut auto.raw, &initial_ids)
             } else {
                 FxHashSet::default()
             };
             for &i in &initial_ids {
-                let StateKey::Initial(q) = raw.states[i].clone() else {
+                let StateKey::Initial(q) = auto.raw.states[i].clone() else {
                     continue;
                 };
                 if !cyclic.contains(&i)
@@ -473,44 +414,87 @@ impl Translator {
                     continue;
                 }
                 for t in self.jumps(q)? {
-                    let j = add(
-                        self.bdd.meter(),
-                        &mut raw,
-                        &mut index,
-                        &mut queue,
-                        StateKey::Accepting(t),
-                        None,
-                    )?;
-                    if !raw.epsilon[i].contains(&j) {
-                        self.bdd.meter().charge(2 * size_of::<usize>());
-                        raw.epsilon[i].push(j);
-                    }
+                    let j = auto.add(self.bdd.meter(), StateKey::Accepting(t), None)?;
+                    auto.push_jump(self.bdd.meter(), i, j);
                 }
             }
         }
 
-        while let Some(i) = queue.pop_front() {
-            let StateKey::Accepting(st) = raw.states[i].clone() else {
+        while let Some(i) = auto.queue.pop_front() {
+            let StateKey::Accepting(st) = auto.raw.states[i].clone() else {
                 continue;
             };
             for edge in self.acc_successors(&st) {
-                let j = add(
-                    self.bdd.meter(),
-                    &mut raw,
-                    &mut index,
-                    &mut queue,
-                    StateKey::Accepting(edge.to),
-                    None,
-                )?;
-                self.bdd.meter().charge(EDGE_BYTES);
-                raw.edges[i].push(RawEdge {
+                let j = auto.add(self.bdd.meter(), StateKey::Accepting(edge.to), None)?;
+                let edge = RawEdge {
                     label: edge.label,
                     to: j,
                     accepting: edge.accepting,
-                });
+                };
+                auto.push_edge(self.bdd.meter(), i, edge);
             }
         }
-        Ok(raw)
+        Ok(auto.raw)
+    }
+}
+
+/// The automaton [`Translator::build`] explores: its states by key, and those still to
+/// expand, first come first expanded.
+struct Explored {
+    raw: Raw,
+    index: FxHashMap<StateKey, usize>,
+    queue: VecDeque<usize>,
+    max_states: usize,
+}
+
+impl Explored {
+    fn new(max_states: usize) -> Self {
+        Explored {
+            raw: Raw::empty(false),
+            index: FxHashMap::default(),
+            queue: VecDeque::new(),
+            max_states,
+        }
+    }
+
+    /// The state of `key`, added (and queued) where new; over `max_states` it is an error.
+    fn add(
+        &mut self,
+        meter: &Meter,
+        key: StateKey,
+        origin: Option<FormulaId>,
+    ) -> Result<usize, TranslateError> {
+        if let Some(&i) = self.index.get(&key) {
+            return Ok(i);
+        }
+        if self.raw.states.len() >= self.max_states {
+            return Err(TranslateError::TooManyStates(self.max_states));
+        }
+        meter.charge(state_bytes(&key));
+        let raw = &mut self.raw;
+        let i = raw.states.len();
+        raw.states.push(key.clone());
+        raw.edges.push(Vec::new());
+        raw.epsilon.push(Vec::new());
+        raw.origin.push(origin);
+        raw.residual.push(None);
+        self.index.insert(key, i);
+        self.queue.push_back(i);
+        Ok(i)
+    }
+
+    /// An ε-jump `from → to`, once.
+    fn push_jump(&mut self, meter: &Meter, from: usize, to: usize) {
+        if !self.raw.epsilon[from].contains(&to) {
+            meter.charge(2 * size_of::<usize>());
+            self.raw.epsilon[from].push(to);
+        }
+    }
+
+    /// A letter edge out of `from`.
+    fn push_edge(&mut self, meter: &Meter, from: usize, edge: RawEdge) {
+        meter.charge(EDGE_BYTES);
+        self.raw.edges[from].push(edge);
     }
 }
 

@@ -24,7 +24,7 @@ use std::collections::VecDeque;
 
 use rustc_hash::{FxHashMap, FxHashSet};
 
-use super::{EDGE_BYTES, Raw, RawEdge, StateKey, TranslateError, Translator};
+use super::{Explored, Raw, RawEdge, StateKey, TranslateError, Translator};
 use crate::bdd::{FALSE, Node};
 use crate::formula::{FormulaId, Node as N};
 use crate::graph::tarjan;
@@ -236,57 +236,29 @@ impl Translator {
 
     /// The af-states from `phi` and their edges, none accepting yet.
     fn af_automaton(&mut self, phi: FormulaId) -> Result<Raw, TranslateError> {
-        let mut raw = Raw::empty(true);
-        let mut index: FxHashMap<Node, usize> = FxHashMap::default();
-        let mut queue: VecDeque<usize> = VecDeque::new();
+        let mut auto = Explored::new(self.limits.max_states);
+        auto.raw.deterministic_by_construction = true;
         let q0 = self.unfold(phi);
         let q0 = self.simplified_state(q0);
-        self.add_weak_state(&mut raw, &mut index, &mut queue, q0)?;
-        raw.origin[0] = Some(phi);
-        while let Some(i) = queue.pop_front() {
-            let StateKey::Initial(q) = raw.states[i] else {
+        auto.add(self.bdd.meter(), StateKey::Initial(q0), Some(phi))?;
+        while let Some(i) = auto.queue.pop_front() {
+            let StateKey::Initial(q) = auto.raw.states[i] else {
                 continue;
             };
             for succ in self.af_successors(q) {
-                let j = self.add_weak_state(&mut raw, &mut index, &mut queue, succ.state)?;
-                if raw.residual[j].is_none() {
-                    raw.residual[j] = Some(succ.residual);
+                let j = auto.add(self.bdd.meter(), StateKey::Initial(succ.state), None)?;
+                if auto.raw.residual[j].is_none() {
+                    auto.raw.residual[j] = Some(succ.residual);
                 }
-                self.bdd.meter().charge(EDGE_BYTES);
-                raw.edges[i].push(RawEdge {
+                let edge = RawEdge {
                     label: succ.label,
                     to: j,
                     accepting: false,
-                });
+                };
+                auto.push_edge(self.bdd.meter(), i, edge);
             }
         }
-        Ok(raw)
-    }
-
-    fn add_weak_state(
-        &mut self,
-        raw: &mut Raw,
-        index: &mut FxHashMap<Node, usize>,
-        queue: &mut VecDeque<usize>,
-        q: Node,
-    ) -> Result<usize, TranslateError> {
-        if let Some(&i) = index.get(&q) {
-            return Ok(i);
-        }
-        if raw.states.len() >= self.limits.max_states {
-            return Err(TranslateError::TooManyStates(self.limits.max_states));
-        }
-        let key = StateKey::Initial(q);
-        self.bdd.meter().charge(super::state_bytes(&key));
-        let i = raw.states.len();
-        raw.states.push(key);
-        raw.edges.push(Vec::new());
-        raw.epsilon.push(Vec::new());
-        raw.origin.push(None);
-        raw.residual.push(None);
-        index.insert(q, i);
-        queue.push_back(i);
-        Ok(i)
+        Ok(auto.raw)
     }
 
     /// A random cycle from `p` back to `p` inside `p`'s SCC (of `size` states): a random walk
