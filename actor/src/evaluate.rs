@@ -30,7 +30,7 @@ use rustc_hash::FxHashMap;
 use serde::{Deserialize, Serialize};
 
 use crate::curriculum::sampler::reaches_literal;
-use crate::env::{AnyEnv, Env, EnvConfig, EnvKind, EnvRng, Probe, RawState};
+use crate::env::{AnyEnv, Env, EnvConfig, EnvKind, EnvRng, Probe, RawState, fallout};
 use crate::feasibility;
 use crate::propsets::PropSetKind;
 use crate::random_episodes::EpisodeTrace;
@@ -495,6 +495,55 @@ pub fn evaluate(
                 }
                 if p.status == Status::Violation {
                     result.violations += 1;
+                    if let AnyEnv::Fallout(w) = &slot.env {
+                        // What was entered: an avoided cell, or radiation by how much.
+                        let cell = w.agent();
+                        let tols: Vec<f64> =
+                            slot.props.iter().filter_map(fallout::rad_tol).collect();
+                        let task_cell = slot
+                            .props
+                            .iter()
+                            .any(|p| fallout::loc_cell(p) == Some(cell));
+                        tracing::debug!(
+                            spec = %template.name,
+                            step = slot.steps,
+                            cell = ?fallout::cell_xy(cell),
+                            intensity = w.radiation()[cell],
+                            thresholds = ?tols,
+                            task_cell,
+                            "violation"
+                        );
+                    }
+                }
+                if !success
+                    && p.status != Status::Violation
+                    && let AnyEnv::Fallout(w) = &slot.env
+                {
+                    // Where the time went: how far the agent ended from its plan's next goal.
+                    let cell = w.agent();
+                    let goals: Vec<usize> = slot
+                        .context
+                        .sequence
+                        .steps
+                        .first()
+                        .map(|st| st.reach.propositions())
+                        .unwrap_or_default()
+                        .iter()
+                        .filter_map(fallout::loc_cell)
+                        .collect();
+                    let distance = goals
+                        .iter()
+                        .filter_map(|&g| fallout::shortest_path(&[cell], g, |_| true))
+                        .map(|path| path.len() - 1)
+                        .min();
+                    tracing::debug!(
+                        spec = %template.name,
+                        cell = ?fallout::cell_xy(cell),
+                        goals = ?goals.iter().map(|&g| fallout::cell_xy(g)).collect::<Vec<_>>(),
+                        distance,
+                        shortest = ?slot.shortest,
+                        "timeout"
+                    );
                 }
                 if let Some(shortest) = slot.shortest {
                     let infeasible = result.infeasible.get_or_insert(0);

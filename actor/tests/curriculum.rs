@@ -7,7 +7,7 @@ use actor::curriculum::{
     ConfigError, CurriculumConfig, CurriculumSpec, Fallback, Metric, ReachAvoidShape, Span, Stage,
     StageTask, TaskShape,
 };
-use actor::env::fallout::{CELLS, SIDE};
+use actor::env::fallout::{self, CELLS, SIDE};
 use actor::env::{AnyEnv, Env, EnvKind, EnvRng, FalloutWorld};
 use actor::{Curriculum, CurriculumState, SequenceSpec};
 use proto::{BoolFormula, Proposition};
@@ -618,4 +618,160 @@ fn applies_to_is_where_the_sampler_draws_the_shape() {
             }
         }
     }
+}
+
+/// Breadth-first distances from `from` through cells where `open` holds.
+fn distances(from: usize, open: impl Fn(usize) -> bool) -> Vec<Option<usize>> {
+    let mut d = vec![None; CELLS];
+    let mut q = VecDeque::from([from]);
+    d[from] = Some(0);
+    while let Some(c) = q.pop_front() {
+        let (x, y) = (c % SIDE, c / SIDE);
+        let next = [
+            (x + 1 < SIDE).then(|| c + 1),
+            (x > 0).then(|| c - 1),
+            (y + 1 < SIDE).then(|| c + SIDE),
+            (y > 0).then(|| c - SIDE),
+        ];
+        for n in next.into_iter().flatten() {
+            if d[n].is_none() && open(n) {
+                d[n] = Some(d[c].unwrap() + 1);
+                q.push_back(n);
+            }
+        }
+    }
+    d
+}
+
+/// Share of one-step tasks whose avoided cell lies on a shortest path from the start to the
+/// goal (through cells under the step's threshold), with every task checked for feasibility.
+fn share_in_the_way(p_block: f64, seed: u64) -> f64 {
+    let shape = TaskShape::ReachAvoid(ReachAvoidShape {
+        p_rad: 0.5,
+        p_block,
+        ..ReachAvoidShape::plain(1, 1, 1)
+    });
+    let mut env = AnyEnv::by_kind(EnvKind::Fallout);
+    let mut rng = EnvRng::seed_from_u64(seed);
+    let (mut in_way, mut n) = (0, 0);
+    while n < 300 {
+        env.reset(&mut rng, &[]);
+        let Some(spec) = actor::curriculum::sampler::sample(&shape, &mut env, &mut rng) else {
+            continue;
+        };
+        let w = env.as_fallout().unwrap();
+        fallout_feasible(w, &spec).unwrap_or_else(|e| panic!("{}: {e}", spec.sequence));
+        let step = &spec.sequence.steps[0];
+        let cell = |p: &Proposition| p.params[1] as usize * SIDE + p.params[0] as usize;
+        let goal = cell(&atoms(&step.reach)[0]);
+        let avoid = atoms(&step.avoid);
+        let blocked = cell(avoid.iter().find(|p| p.name == "loc").unwrap());
+        let tol = avoid.iter().find(|p| p.name == "rad").map(|p| p.params[0]);
+        let open = |c: usize| tol.is_none_or(|t| w.radiation()[c] <= t as f32);
+        let (from_start, from_goal) = (distances(w.agent(), open), distances(goal, open));
+        let on_shortest = match (from_start[blocked], from_goal[blocked], from_start[goal]) {
+            (Some(a), Some(b), Some(d)) => a + b == d,
+            _ => false,
+        };
+        in_way += usize::from(on_shortest);
+        n += 1;
+    }
+    in_way as f64 / n as f64
+}
+
+#[test]
+fn fallout_blocking_cells_lie_in_the_way() {
+    let (blocking, random) = (share_in_the_way(1.0, 11), share_in_the_way(0.0, 11));
+    // Where the goal is a neighbour of the start, or every path runs through one cell, there
+    // is no cell to move; everywhere else the avoided cell is on a shortest path.
+    assert!(blocking > 0.85, "p_block 1: {blocking}");
+    assert!(random < 0.3, "p_block 0: {random}");
+}
+
+#[test]
+fn shortest_paths_are_shortest_and_connected() {
+    let AnyEnv::Fallout(mut w) = AnyEnv::by_kind(EnvKind::Fallout) else {
+        unreachable!()
+    };
+    let mut rng = EnvRng::seed_from_u64(5);
+    for _ in 0..50 {
+        w.redraw_until(&mut rng, |_| true);
+        let tol = 0.4;
+        let open = |c: usize| w.radiation()[c] <= tol;
+        let from = w.agent();
+        if !open(from) {
+            // A source off the passable cells is not expanded.
+            assert_eq!(fallout::shortest_path(&[from], from, open), None);
+            continue;
+        }
+        let d = distances(from, open);
+        for target in [0, CELLS / 2, CELLS - 1, 37] {
+            let path = fallout::shortest_path(&[from], target, open);
+            match (path, d[target]) {
+                (None, None) => {}
+                (Some(p), Some(n)) => {
+                    assert_eq!((p[0], p[p.len() - 1], p.len() - 1), (from, target, n));
+                    for s in p.windows(2) {
+                        let (a, b) = (s[0].min(s[1]), s[0].max(s[1]));
+                        assert!(b - a == SIDE || (b - a == 1 && b % SIDE != 0), "{a}-{b}");
+                        assert!(open(s[1]));
+                    }
+                }
+                (p, n) => panic!("path {p:?} against distance {n:?}"),
+            }
+        }
+    }
+}
+
+/// Over one-step tasks with a threshold: the share whose shortest path to the goal (around
+/// the avoided cells, as `fallout::shortest_path` takes it) crosses the threshold, and the
+/// mean margin by which it does; every task checked for feasibility.
+fn crossings(p_near: f64, seed: u64) -> (f64, f64) {
+    let shape = TaskShape::ReachAvoid(ReachAvoidShape {
+        p_rad: 1.0,
+        p_near,
+        ..ReachAvoidShape::plain(1, 1, 1)
+    });
+    let mut env = AnyEnv::by_kind(EnvKind::Fallout);
+    let mut rng = EnvRng::seed_from_u64(seed);
+    let (mut crossing, mut margin, mut n) = (0, 0.0, 0);
+    while n < 300 {
+        env.reset(&mut rng, &[]);
+        let Some(spec) = actor::curriculum::sampler::sample(&shape, &mut env, &mut rng) else {
+            continue;
+        };
+        let w = env.as_fallout().unwrap();
+        fallout_feasible(w, &spec).unwrap_or_else(|e| panic!("{}: {e}", spec.sequence));
+        let step = &spec.sequence.steps[0];
+        let cell = |p: &Proposition| p.params[1] as usize * SIDE + p.params[0] as usize;
+        let goal = cell(&atoms(&step.reach)[0]);
+        let avoid = atoms(&step.avoid);
+        let blocked: Vec<usize> = avoid.iter().filter(|p| p.name == "loc").map(cell).collect();
+        let tol = avoid.iter().find(|p| p.name == "rad").unwrap().params[0];
+        let path = fallout::shortest_path(&[w.agent()], goal, |c| !blocked.contains(&c)).unwrap();
+        let peak = path
+            .iter()
+            .map(|&c| f64::from(w.radiation()[c]))
+            .fold(0.0, f64::max);
+        if peak > tol {
+            crossing += 1;
+            margin += peak - tol;
+        }
+        n += 1;
+    }
+    (crossing as f64 / n as f64, margin / crossing.max(1) as f64)
+}
+
+#[test]
+fn fallout_near_thresholds_cross_the_way_closely() {
+    let ((near, near_margin), (drawn, drawn_margin)) = (crossings(1.0, 13), crossings(0.0, 13));
+    // Many goals lie where no threshold of the set is in the way; where one is, it is used.
+    assert!(
+        near > drawn + 0.1,
+        "paths crossing: p_near 1 {near}, 0 {drawn}"
+    );
+    assert!(
+        near_margin < 0.75 * drawn_margin,
+        "margins: p_near 1 {near_margin}, 0 {drawn_margin}"
+    );
 }

@@ -111,6 +111,16 @@ pub struct ReachAvoidShape {
     /// Fallout: probability of a `rad` instance in each β⁻.
     #[serde(default)]
     pub p_rad: f64,
+    /// Fallout: probability that a step with avoided cells draws one of them on a shortest
+    /// path to its goal instead of at random, so that the agent must go around it (random
+    /// cells seldom lie in the way).
+    #[serde(default)]
+    pub p_block: f64,
+    /// Fallout: probability that a step with a `rad` instance takes, instead of its drawn
+    /// threshold, one that the shortest path to its goal crosses by the least margin, so that
+    /// the agent must tell cells just above a threshold from those under it.
+    #[serde(default)]
+    pub p_near: f64,
     /// XYXY stage 3: step 1 reaches `xy_i`, step 2 reaches `xy_i & xy_j`.
     #[serde(default)]
     pub scaffold: bool,
@@ -127,6 +137,8 @@ impl ReachAvoidShape {
             reach_conj: Span::one(0),
             avoid_conj: Span::one(0),
             p_rad: 0.0,
+            p_block: 0.0,
+            p_near: 0.0,
             scaffold: false,
         }
     }

@@ -11,14 +11,18 @@
 //!   minimum distance from the task's other positions and from the agent.
 //! - **FalloutWorld**: cells come from the proposition set, thresholds too. Per step the avoid
 //!   cells (and, with probability `p_rad`, a `rad` instance) are drawn first, then the reach
-//!   cells among those reachable from the previous step's goals without meeting that avoid.
+//!   cells among those reachable from the previous step's goals without meeting that avoid;
+//!   with probability `p_block` the first avoided cell is then moved onto a shortest path to
+//!   the first goal, where the goals stay reachable around it; with probability `p_near`
+//!   a step's threshold is redrawn as the highest of 8 draws that this path still crosses,
+//!   where start and goals stay under it and the goal reachable.
 //!   Start and goals must lie at or under the task's lowest threshold and be reachable
 //!   through such cells ([`FalloutWorld::task_feasible`], the paper's validity check); the map
 //!   is redrawn when no such task exists. Every task returned is feasible by construction.
 
 use proto::{BoolFormula, Proposition, ReachAvoid, Sequence};
 use rand::Rng;
-use rand::seq::SliceRandom;
+use rand::seq::{IndexedRandom, SliceRandom};
 
 use super::{RadStayShape, ReachAvoidShape, ReachStayShape, TaskShape};
 use crate::env::fallout::{self, FalloutWorld, reachable};
@@ -229,7 +233,7 @@ fn fallout_reach_avoid(
     let tols: Vec<Option<f64>> = (0..n)
         .map(|_| (rng.random::<f64>() < s.p_rad).then(|| set.sample_rad(rng)))
         .collect();
-    let tol_min = tols.iter().flatten().copied().reduce(f64::min);
+    let mut tol_min = tols.iter().flatten().copied().reduce(f64::min);
     let start = w.agent();
     if !w.safe(tol_min, start) {
         return None;
@@ -246,7 +250,9 @@ fn fallout_reach_avoid(
     let mut frontier: Vec<usize> = vec![start];
     let mut goals: Vec<usize> = Vec::new();
     let mut steps = Vec::with_capacity(n);
-    for tol in tols.iter().take(n) {
+    let mut step_tols = Vec::with_capacity(n);
+    for &drawn in tols.iter().take(n) {
+        let mut tol = drawn;
         let a = s.avoid.draw(rng) as usize;
         let mut avoid_locs: Vec<usize> = Vec::with_capacity(a);
         for _ in 0..a * 8 {
@@ -261,7 +267,7 @@ fn fallout_reach_avoid(
         if avoid_locs.len() < a {
             return None;
         }
-        let passable = |c: usize| !avoid_locs.contains(&c) && w.safe(*tol, c);
+        let passable = |c: usize| !avoid_locs.contains(&c) && w.safe(tol, c);
         let region = reachable(&frontier, passable);
         let mut cand: Vec<usize> = set_locs
             .iter()
@@ -274,6 +280,37 @@ fn fallout_reach_avoid(
         }
         cand.shuffle(rng);
         let reach: Vec<usize> = cand[..r].to_vec();
+        if tol.is_some() && s.p_near > 0.0 && rng.random::<f64>() < s.p_near {
+            let keep: Vec<usize> = [start]
+                .iter()
+                .chain(&goals)
+                .chain(&reach)
+                .copied()
+                .collect();
+            if let Some(t) = near_threshold(w, rng, &frontier, reach[0], &avoid_locs, &keep) {
+                tol = Some(t);
+                tol_min = tol_min.map(|m| m.min(t));
+            }
+        }
+        // A blocking cell replaces the first random one where the goals stay reachable
+        // without it; the draw happens only where asked for, so other shapes keep their
+        // streams.
+        if a > 0 && s.p_block > 0.0 && rng.random::<f64>() < s.p_block {
+            let open = |c: usize| !avoid_locs[1..].contains(&c) && w.safe(tol, c);
+            if let Some(path) = fallout::shortest_path(&frontier, reach[0], open) {
+                let inner: Vec<usize> = path[1..path.len().saturating_sub(1)]
+                    .iter()
+                    .copied()
+                    .filter(|c| set_locs.contains(c) && !used.contains(c) && !reach.contains(c))
+                    .collect();
+                if let Some(&block) = inner.choose(rng) {
+                    let around = reachable(&frontier, |c| c != block && open(c));
+                    if reach.iter().all(|&g| around[g]) {
+                        avoid_locs[0] = block;
+                    }
+                }
+            }
+        }
         used.extend(&avoid_locs);
         used.extend(&reach);
         goals.extend(&reach);
@@ -281,14 +318,15 @@ fn fallout_reach_avoid(
         let mut avoid: Vec<Proposition> =
             avoid_locs.iter().map(|&c| fallout::loc_prop(c)).collect();
         if let Some(t) = tol {
-            avoid.push(fallout::rad_prop(*t));
+            avoid.push(fallout::rad_prop(t));
         }
+        step_tols.push(tol);
         steps.push(ReachAvoid {
             reach: or_of(reach.iter().map(|&c| fallout::loc_prop(c))),
             avoid: or_of(avoid),
         });
     }
-    let all_tols: Vec<f64> = tols.iter().flatten().copied().collect();
+    let all_tols: Vec<f64> = step_tols.iter().flatten().copied().collect();
     if !w.task_feasible(&goals, &all_tols) {
         return None;
     }
@@ -296,6 +334,36 @@ fn fallout_reach_avoid(
         sequence: Sequence::new(steps),
         repeat_last: 0,
     })
+}
+
+/// A threshold of the set (of 8 draws) that the shortest path from `frontier` to `goal`
+/// around `avoid` crosses by the least margin, where `keep` (start and goals) stay at or under
+/// it and `goal` reachable under it; `None` where no draw qualifies.
+fn near_threshold(
+    w: &FalloutWorld,
+    rng: &mut EnvRng,
+    frontier: &[usize],
+    goal: usize,
+    avoid: &[usize],
+    keep: &[usize],
+) -> Option<f64> {
+    let path = fallout::shortest_path(frontier, goal, |c| !avoid.contains(&c))?;
+    let rad = w.radiation();
+    let peak = path.iter().map(|&c| f64::from(rad[c])).fold(0.0, f64::max);
+    let set = crate::env::Env::propset(w);
+    let mut best: Option<f64> = None;
+    for _ in 0..8 {
+        let t = set.sample_rad(rng);
+        let crossed = t < peak;
+        let closer = best.is_none_or(|b| t > b);
+        if crossed && closer && keep.iter().all(|&c| w.safe(Some(t), c)) {
+            let around = reachable(frontier, |c| !avoid.contains(&c) && w.safe(Some(t), c));
+            if around[goal] {
+                best = Some(t);
+            }
+        }
+    }
+    best
 }
 
 fn fallout_rad_stay(s: &RadStayShape, w: &FalloutWorld, rng: &mut EnvRng) -> Option<SequenceSpec> {

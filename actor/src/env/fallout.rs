@@ -123,6 +123,49 @@ pub fn reachable(sources: &[usize], passable: impl Fn(usize) -> bool) -> [bool; 
     seen
 }
 
+/// A shortest 4-neighbourhood path from any of `sources` to `target` through `passable`
+/// cells, both ends included (breadth-first search with parents); `None` when unreachable.
+pub fn shortest_path(
+    sources: &[usize],
+    target: usize,
+    passable: impl Fn(usize) -> bool,
+) -> Option<Vec<usize>> {
+    const NONE: u16 = u16::MAX;
+    let mut parent = [NONE; CELLS];
+    let mut queue = [0u16; CELLS];
+    let (mut head, mut tail) = (0, 0);
+    for &s in sources {
+        if s < CELLS && passable(s) && parent[s] == NONE {
+            parent[s] = s as u16;
+            queue[tail] = s as u16;
+            tail += 1;
+        }
+    }
+    while head < tail {
+        let c = queue[head] as usize;
+        head += 1;
+        if c == target {
+            let mut path = vec![c];
+            let mut at = c;
+            while parent[at] as usize != at {
+                at = parent[at] as usize;
+                path.push(at);
+            }
+            path.reverse();
+            return Some(path);
+        }
+        for a in 0..4 {
+            let n = moved(c, a);
+            if n != c && parent[n] == NONE && passable(n) {
+                parent[n] = c as u16;
+                queue[tail] = n as u16;
+                tail += 1;
+            }
+        }
+    }
+    None
+}
+
 /// The cell of a `loc(x,y)` instance, if its parameters are grid coordinates.
 pub fn loc_cell(p: &Proposition) -> Option<usize> {
     let params = check_predicate(EnvKind::Fallout, p, "loc", 2)?;
