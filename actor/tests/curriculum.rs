@@ -643,17 +643,24 @@ fn distances(from: usize, open: impl Fn(usize) -> bool) -> Vec<Option<usize>> {
     d
 }
 
-/// Share of one-step tasks whose avoided cell lies on a shortest path from the start to the
-/// goal (through cells under the step's threshold), with every task checked for feasibility.
-fn share_in_the_way(p_block: f64, seed: u64) -> f64 {
-    let shape = TaskShape::ReachAvoid(ReachAvoidShape {
-        p_rad: 0.5,
-        p_block,
-        ..ReachAvoidShape::plain(1, 1, 1)
-    });
+/// A one-step FalloutWorld task, decoded: its goal cell, avoided cells and threshold.
+struct OneStep {
+    goal: usize,
+    avoided: Vec<usize>,
+    tol: Option<f64>,
+}
+
+/// Calls `visit` on 300 sampled one-step tasks of `shape` (each checked for feasibility) with
+/// the map they were drawn on.
+fn one_step_tasks(
+    shape: ReachAvoidShape,
+    seed: u64,
+    mut visit: impl FnMut(&FalloutWorld, OneStep),
+) {
+    let shape = TaskShape::ReachAvoid(shape);
     let mut env = AnyEnv::by_kind(EnvKind::Fallout);
     let mut rng = EnvRng::seed_from_u64(seed);
-    let (mut in_way, mut n) = (0, 0);
+    let mut n = 0;
     while n < 300 {
         env.reset(&mut rng, &[]);
         let Some(spec) = actor::curriculum::sampler::sample(&shape, &mut env, &mut rng) else {
@@ -663,19 +670,41 @@ fn share_in_the_way(p_block: f64, seed: u64) -> f64 {
         fallout_feasible(w, &spec).unwrap_or_else(|e| panic!("{}: {e}", spec.sequence));
         let step = &spec.sequence.steps[0];
         let cell = |p: &Proposition| p.params[1] as usize * SIDE + p.params[0] as usize;
-        let goal = cell(&atoms(&step.reach)[0]);
         let avoid = atoms(&step.avoid);
-        let blocked = cell(avoid.iter().find(|p| p.name == "loc").unwrap());
-        let tol = avoid.iter().find(|p| p.name == "rad").map(|p| p.params[0]);
-        let open = |c: usize| tol.is_none_or(|t| w.radiation()[c] <= t as f32);
-        let (from_start, from_goal) = (distances(w.agent(), open), distances(goal, open));
-        let on_shortest = match (from_start[blocked], from_goal[blocked], from_start[goal]) {
+        let task = OneStep {
+            goal: cell(&atoms(&step.reach)[0]),
+            avoided: avoid.iter().filter(|p| p.name == "loc").map(cell).collect(),
+            tol: avoid.iter().find(|p| p.name == "rad").map(|p| p.params[0]),
+        };
+        visit(w, task);
+        n += 1;
+    }
+}
+
+/// Share of one-step tasks whose avoided cell lies on a shortest path from the start to the
+/// goal (through cells under the step's threshold).
+fn share_in_the_way(p_block: f64, seed: u64) -> f64 {
+    let shape = ReachAvoidShape {
+        p_rad: 0.5,
+        p_block,
+        ..ReachAvoidShape::plain(1, 1, 1)
+    };
+    let (mut in_way, mut n) = (0, 0);
+    one_step_tasks(shape, seed, |w, task| {
+        let open = |c: usize| task.tol.is_none_or(|t| w.radiation()[c] <= t as f32);
+        let blocked = task.avoided[0];
+        let (from_start, from_goal) = (distances(w.agent(), open), distances(task.goal, open));
+        let on_shortest = match (
+            from_start[blocked],
+            from_goal[blocked],
+            from_start[task.goal],
+        ) {
             (Some(a), Some(b), Some(d)) => a + b == d,
             _ => false,
         };
         in_way += usize::from(on_shortest);
         n += 1;
-    }
+    });
     in_way as f64 / n as f64
 }
 
@@ -725,40 +754,28 @@ fn shortest_paths_are_shortest_and_connected() {
 
 /// Over one-step tasks with a threshold: the share whose shortest path to the goal (around
 /// the avoided cells, as `fallout::shortest_path` takes it) crosses the threshold, and the
-/// mean margin by which it does; every task checked for feasibility.
+/// mean margin by which it does.
 fn crossings(p_near: f64, seed: u64) -> (f64, f64) {
-    let shape = TaskShape::ReachAvoid(ReachAvoidShape {
+    let shape = ReachAvoidShape {
         p_rad: 1.0,
         p_near,
         ..ReachAvoidShape::plain(1, 1, 1)
-    });
-    let mut env = AnyEnv::by_kind(EnvKind::Fallout);
-    let mut rng = EnvRng::seed_from_u64(seed);
+    };
     let (mut crossing, mut margin, mut n) = (0, 0.0, 0);
-    while n < 300 {
-        env.reset(&mut rng, &[]);
-        let Some(spec) = actor::curriculum::sampler::sample(&shape, &mut env, &mut rng) else {
-            continue;
-        };
-        let w = env.as_fallout().unwrap();
-        fallout_feasible(w, &spec).unwrap_or_else(|e| panic!("{}: {e}", spec.sequence));
-        let step = &spec.sequence.steps[0];
-        let cell = |p: &Proposition| p.params[1] as usize * SIDE + p.params[0] as usize;
-        let goal = cell(&atoms(&step.reach)[0]);
-        let avoid = atoms(&step.avoid);
-        let blocked: Vec<usize> = avoid.iter().filter(|p| p.name == "loc").map(cell).collect();
-        let tol = avoid.iter().find(|p| p.name == "rad").unwrap().params[0];
-        let path = fallout::shortest_path(&[w.agent()], goal, |c| !blocked.contains(&c)).unwrap();
+    one_step_tasks(shape, seed, |w, task| {
+        let around = |c: usize| !task.avoided.contains(&c);
+        let path = fallout::shortest_path(&[w.agent()], task.goal, around).unwrap();
         let peak = path
             .iter()
             .map(|&c| f64::from(w.radiation()[c]))
             .fold(0.0, f64::max);
+        let tol = task.tol.unwrap();
         if peak > tol {
             crossing += 1;
             margin += peak - tol;
         }
         n += 1;
-    }
+    });
     (crossing as f64 / n as f64, margin / crossing.max(1) as f64)
 }
 
