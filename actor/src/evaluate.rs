@@ -531,10 +531,14 @@ pub fn evaluate(
                         .iter()
                         .filter_map(fallout::loc_cell)
                         .collect();
+                    // Steps over open ground: the grid distance.
+                    let (x, y) = fallout::cell_xy(cell);
                     let distance = goals
                         .iter()
-                        .filter_map(|&g| fallout::shortest_path(&[cell], g, |_| true))
-                        .map(|path| path.len() - 1)
+                        .map(|&g| {
+                            let (gx, gy) = fallout::cell_xy(g);
+                            x.abs_diff(gx) + y.abs_diff(gy)
+                        })
                         .min();
                     tracing::debug!(
                         spec = %template.name,
