@@ -195,6 +195,11 @@ pub struct TrainConfig {
     /// of the agent, every channel (`policy::NetConfig::grid_window`; 0: none). Not the paper's.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub grid_window: usize,
+    /// Grid observations (FalloutWorld): the sequence embedding scales and shifts the first
+    /// convolution's channels, which also read their cells' coordinates
+    /// (`policy::NetConfig::grid_task_film`). Not the paper's.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub grid_task_film: bool,
     /// A curriculum that replaces the paper's (Table 5) for the run's environment: `window`,
     /// `metric`, `fallback` and `[[curriculum.stages]]` as in `actor/data/curricula.toml`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -233,6 +238,7 @@ impl TrainConfig {
             pipeline: false,
             grid_coordinates: false,
             grid_window: 0,
+            grid_task_film: false,
             curriculum: None,
         }
     }
@@ -572,6 +578,14 @@ mod tests {
         assert_eq!(c.grid_window, 2);
         let err = TrainConfig::from_toml(&format!("grid_window = 11\n{base}")).unwrap_err();
         assert!(err.contains("grid_window = 11"), "{err}");
+        assert!(
+            !base.contains("grid_task_film"),
+            "the default is not written"
+        );
+        let c = TrainConfig::from_toml(&format!("grid_task_film = true\n{base}")).unwrap();
+        assert!(c.grid_task_film);
+        let err = TrainConfig::from_toml(&format!("grid_task_film = 8\n{base}")).unwrap_err();
+        assert!(err.contains("grid_task_film"), "{err}");
         let err = TrainConfig::from_toml(&format!("std_head = \"free\"\n{base}")).unwrap_err();
         assert!(err.contains("std_head") || err.contains("free"), "{err}");
         for (bad, says) in [

@@ -318,6 +318,12 @@ pub struct NetConfig {
     /// this radius `r` (0: none). Not the paper's.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub grid_window: usize,
+    /// Grid observations: the sequence embedding scales and shifts each channel of the first
+    /// convolution before its ReLU (FiLM), and that convolution also reads its cells' `(x, y)`:
+    /// the map seen through the task, e.g. the radiation above the threshold to avoid or the
+    /// side of the goal a cell lies on. Not the paper's.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub grid_task_film: bool,
 }
 
 fn is_zero(v: &usize) -> bool {
@@ -351,6 +357,7 @@ impl NetConfig {
             initial_std: None,
             grid_coordinates: false,
             grid_window: 0,
+            grid_task_film: false,
         }
     }
 
@@ -407,11 +414,11 @@ impl NetConfig {
                 self.max_true
             ));
         }
-        if (self.grid_coordinates || self.grid_window > 0)
+        if (self.grid_coordinates || self.grid_window > 0 || self.grid_task_film)
             && !matches!(self.obs, ObsSpace::Grid { .. })
         {
             return Err(format!(
-                "grid_coordinates and grid_window need grid observations, the network has {:?}",
+                "grid_coordinates, grid_window and grid_task_film need grid observations, the network has {:?}",
                 self.obs
             ));
         }

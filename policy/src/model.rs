@@ -162,7 +162,9 @@ impl ActorCritic {
         } else {
             None
         };
-        let mut o = self.observation.forward(obs, appended);
+        let mut o = self
+            .observation
+            .forward_with_task(obs, appended, Some(seq.clone()));
         if let (Some(film), Some(p)) = (&self.film, params) {
             let d = o.dims()[1];
             let b = o.dims()[0];

@@ -8,8 +8,14 @@
 //!
 //! ReLU throughout. The naive baselines append the task's parameters to the MLP input (vectors),
 //! the proprioception input (LiDAR) or the flattened convolution output (grids).
+//!
+//! Grids may also read the map through the task ([`NetConfig::grid_task_film`], not the
+//! paper's): the sequence embedding scales and shifts the first convolution's channels (FiLM)
+//! before their ReLU, and that convolution also reads where each of its cells lies. The
+//! paper's CNN sees the radiation before it knows which threshold matters, so it cannot mark
+//! the cells a detour must go around; a shifted `relu(w·rad − θ)` or `relu(x − x_goal)` can.
 
-use burn::module::Module;
+use burn::module::{Module, Param};
 use burn::nn::conv::{Conv1d, Conv1dConfig, Conv2d, Conv2dConfig};
 use burn::nn::pool::{AvgPool1d, AvgPool1dConfig};
 use burn::nn::{Initializer, PaddingConfig1d, PaddingConfig2d};
@@ -39,11 +45,44 @@ pub struct ObservationModule {
     pub coordinates: bool,
     /// Grids: the radius of the window around the agent appended ([`NetConfig::grid_window`]).
     pub window: usize,
+    /// Grids: the sequence embedding → the first convolution's per-channel scales and offsets
+    /// (`2·c₁`), zero at initialisation ([`NetConfig::grid_task_film`]).
+    pub task_film: Option<burn::nn::Linear>,
+    /// Grids with [`ObservationModule::task_film`]: each first-convolution channel's weights on
+    /// its output cell's `(x, y)` in `[-1, 1]` (`[2, c₁]`, zero at initialisation).
+    pub task_position: Option<Param<Tensor<2>>>,
     pub out_dim: usize,
 }
 
 fn conv_out(len: usize, kernel: usize, stride: usize) -> usize {
     (len - kernel) / stride + 1
+}
+
+/// The centre of each output cell of a valid `k × k`, stride-`s` convolution over an `h × w`
+/// map, as `(x, y)` in `[-1, 1]` of the input map: `[ho·wo, 2]`, row-major.
+pub fn output_coordinates(
+    ho: usize,
+    wo: usize,
+    h: usize,
+    w: usize,
+    k: usize,
+    s: usize,
+    device: &Device,
+) -> Tensor<2> {
+    let scale = |i: usize, n: usize| {
+        if n > 1 {
+            2.0 * i as f32 / (n - 1) as f32 - 1.0
+        } else {
+            0.0
+        }
+    };
+    let mut v = Vec::with_capacity(ho * wo * 2);
+    for oy in 0..ho {
+        for ox in 0..wo {
+            v.extend([scale(ox * s + k / 2, w), scale(oy * s + k / 2, h)]);
+        }
+    }
+    Tensor::from_data(TensorData::new(v, [ho * wo, 2]), device)
 }
 
 /// Patch indices of a valid `k × k`, stride-`s` convolution over a flattened `h × w` map with
@@ -103,6 +142,8 @@ impl ObservationModule {
             width: 0,
             coordinates: false,
             window: 0,
+            task_film: None,
+            task_position: None,
             out_dim: 0,
         };
         match config.obs {
@@ -186,6 +227,17 @@ impl ObservationModule {
                 } else {
                     0
                 };
+                let first = s.grid_channels.first().copied().unwrap_or(0);
+                let (task_film, task_position) = if config.grid_task_film && first > 0 {
+                    let zeros = Initializer::Zeros;
+                    let film = burn::nn::Linear {
+                        weight: zeros.init([s.gru, 2 * first], device),
+                        bias: Some(zeros.init([2 * first], device)),
+                    };
+                    (Some(film), Some(zeros.init([2, first], device)))
+                } else {
+                    (None, None)
+                };
                 ObservationModule {
                     convs2d: convs,
                     channels,
@@ -193,6 +245,8 @@ impl ObservationModule {
                     width,
                     coordinates: config.grid_coordinates,
                     window: config.grid_window,
+                    task_film,
+                    task_position,
                     out_dim: c_in * h * w + centroids + window + extra,
                     ..empty
                 }
@@ -205,7 +259,9 @@ impl ObservationModule {
     /// matmul with the same `Conv2d` weights: burn-flex's `conv2d` is slow on thousands of
     /// tiny maps (its first layer ran at 2.6 GFLOP/s here). Same function, same gradients
     /// (`tests/gradients.rs` compares both); a FalloutWorld PPO update takes 11% less time.
-    fn grid_convolutions(&self, obs: Tensor<2>) -> Tensor<2> {
+    /// With [`ObservationModule::task_film`], `film` holds each sample's `(γ, β)` `[batch, 2·c₁]`:
+    /// the first layer's channels become `relu((1 + γ)·(conv + P·(x, y)) + β)`.
+    fn grid_convolutions(&self, obs: Tensor<2>, film: Option<Tensor<2>>) -> Tensor<2> {
         let [b, _] = obs.dims();
         let device = obs.device();
         let (mut h, mut w, mut c) = (self.height, self.width, self.channels);
@@ -224,6 +280,15 @@ impl ObservationModule {
             let mut y = patches.matmul(kernel);
             if let Some(bias) = &conv.bias {
                 y = y + bias.val().unsqueeze_dim(0);
+            }
+            if let (0, Some(film), Some(position)) = (i, &film, &self.task_position) {
+                let cells = output_coordinates(ho, wo, h, w, k, s, &device);
+                let y3 =
+                    y.reshape([b, ho * wo, c_out]) + cells.matmul(position.val()).unsqueeze_dim(0);
+                let gamma = film.clone().slice([0..b, 0..c_out]).add_scalar(1.0);
+                let beta = film.clone().slice([0..b, c_out..2 * c_out]);
+                y = (y3 * gamma.unsqueeze_dim(1) + beta.unsqueeze_dim(1))
+                    .reshape([b * ho * wo, c_out]);
             }
             x = relu(y).reshape([b, ho * wo * c_out]);
             (h, w, c) = (ho, wo, c_out);
@@ -317,8 +382,27 @@ impl ObservationModule {
         x.reshape([b, c * h * w])
     }
 
+    /// The first convolution's FiLM `(γ, β)` `[batch, 2·c₁]` for the sequence embeddings `seq`
+    /// `[batch, gru]` ([`NetConfig::grid_task_film`]); `None` without it.
+    pub fn grid_task_film(&self, seq: Tensor<2>) -> Option<Tensor<2>> {
+        self.task_film.as_ref().map(|film| film.forward(seq))
+    }
+
     /// `obs`: `[batch, obs_len]`; `params`: the appended task parameters per sample, if any.
+    /// A grid module with [`NetConfig::grid_task_film`] sees every task alike here (zero
+    /// sequence embeddings): see [`ObservationModule::forward_with_task`].
     pub fn forward(&self, obs: Tensor<2>, params: Option<Tensor<2>>) -> Tensor<2> {
+        self.forward_with_task(obs, params, None)
+    }
+
+    /// [`ObservationModule::forward`] with each sample's sequence embedding `seq` `[batch, gru]`,
+    /// which a grid module's task FiLM reads (zero embeddings where `None`).
+    pub fn forward_with_task(
+        &self,
+        obs: Tensor<2>,
+        params: Option<Tensor<2>>,
+        seq: Option<Tensor<2>>,
+    ) -> Tensor<2> {
         let [b, _] = obs.dims();
         if let Some(mlp) = &self.mlp {
             let x = match params {
@@ -361,7 +445,12 @@ impl ObservationModule {
                 None => joined,
             };
         }
-        let mut parts = vec![self.grid_convolutions(obs.clone())];
+        let film = self.task_film.as_ref().map(|f| {
+            let seq =
+                seq.unwrap_or_else(|| Tensor::zeros([b, f.weight.val().dims()[0]], &obs.device()));
+            f.forward(seq)
+        });
+        let mut parts = vec![self.grid_convolutions(obs.clone(), film)];
         if self.coordinates {
             parts.push(self.grid_centroids(obs.clone()));
         }

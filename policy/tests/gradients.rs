@@ -783,3 +783,107 @@ fn grid_window_is_the_cells_around_the_agent_with_the_walls_marked() {
     // And gradients stay exact through the joined features.
     check_config(cfg, &["observation.convs2d", "actor", "critic", "head"]);
 }
+
+/// A tensor's values in f64.
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f64> {
+    t.into_data().convert::<f64>().try_to_vec::<f64>().unwrap()
+}
+
+/// The task FiLM of the first convolution against burn's `Conv2d` with the position term and
+/// the scale and offset added by a loop; every task alike before training (the FiLM starts at
+/// zero), told apart after; gradients exact through it.
+#[test]
+fn grid_task_film_shifts_the_first_convolution_and_keeps_exact_gradients() {
+    let dev = device();
+    let (h, w) = (11usize, 13usize);
+    let mut cfg = grid_config(h, w);
+    cfg.grid_task_film = true;
+    cfg.grid_window = 1;
+    let fresh = policy::weights::build_seeded(&dev, 7, || {
+        policy::observation::ObservationModule::new(&cfg, &dev)
+    });
+    let module = fresh.clone().map(&mut Jitter {
+        rng: Xorshift(0x853c_49e6_748f_ea9b),
+        scale: 0.3,
+    });
+    let g = cfg.sizes.gru;
+    let n = 5;
+    let mut rng = Xorshift(0xda3e_39cb_94b9_5bdb);
+    let mut rows = Vec::new();
+    for i in 0..n {
+        let mut obs = vec![0f64; 2 * h * w];
+        obs[(3 * i + 1) % (h * w)] = 1.0;
+        for v in obs[h * w..].iter_mut() {
+            *v = 0.5 * (rng.next() + 1.0);
+        }
+        rows.extend(obs);
+    }
+    let obs = Tensor::<2>::from_data(TensorData::new(rows, [n, 2 * h * w]), &dev);
+    let seq_rows: Vec<f64> = (0..n * g).map(|_| rng.next()).collect();
+    let seq = Tensor::<2>::from_data(TensorData::new(seq_rows.clone(), [n, g]), &dev);
+
+    // The reference: burn's first convolution, then per sample, channel and cell the position
+    // term, the scale and the offset, the ReLU, and burn's other convolutions.
+    let film = values(module.grid_task_film(seq.clone()).expect("task FiLM"));
+    let position = values(module.task_position.as_ref().expect("position").val());
+    let first = &module.convs2d[0];
+    let pre = first.forward(obs.clone().reshape([n, 2, h, w]));
+    let [_, c1, ho, wo] = pre.dims();
+    let pre = values(pre);
+    let coord = |i: usize, len: usize| 2.0 * i as f64 / (len - 1) as f64 - 1.0;
+    let mut out = Vec::with_capacity(pre.len());
+    for smp in 0..n {
+        for j in 0..c1 {
+            let (gamma, beta) = (film[smp * 2 * c1 + j], film[smp * 2 * c1 + c1 + j]);
+            for oy in 0..ho {
+                for ox in 0..wo {
+                    let at = ((smp * c1 + j) * ho + oy) * wo + ox;
+                    let (x, y) = (coord(2 * ox + 2, w), coord(2 * oy + 2, h));
+                    let v = pre[at] + position[j] * x + position[c1 + j] * y;
+                    out.push(((1.0 + gamma) * v + beta).max(0.0));
+                }
+            }
+        }
+    }
+    let mut x = Tensor::<4>::from_data(TensorData::new(out, [n, c1, ho, wo]), &dev);
+    for conv in &module.convs2d[1..] {
+        x = burn::tensor::activation::relu(conv.forward(x));
+    }
+    let want = values(
+        x.clone()
+            .reshape([n, x.dims()[1..].iter().product::<usize>()]),
+    );
+    let k = want.len() / n;
+    let emb = module.forward_with_task(obs.clone(), None, Some(seq.clone()));
+    assert_eq!(emb.dims()[1], module.out_dim);
+    let got = values(emb.slice([0..n, 0..k]));
+    for (i, (a, b)) in got.iter().zip(&want).enumerate() {
+        // The coordinates are f32 (1e-8 off in f64).
+        assert!((a - b).abs() < 1e-6, "value {i}: {a} vs {b}");
+    }
+    assert!(want.iter().any(|&v| v > 0.0), "every unit off: vacuous");
+
+    // A fresh module's FiLM and position weights are zero: every sequence gives the plain CNN's
+    // embedding. The jittered one's differ by task.
+    let other = Tensor::<2>::from_data(
+        TensorData::new(seq_rows.iter().map(|v| -v).collect::<Vec<_>>(), [n, g]),
+        &dev,
+    );
+    let emb = |module: &policy::observation::ObservationModule, seq: &Tensor<2>| {
+        values(module.forward_with_task(obs.clone(), None, Some(seq.clone())))
+    };
+    assert_eq!(emb(&fresh, &seq), emb(&fresh, &other));
+    assert_eq!(emb(&fresh, &seq), values(fresh.forward(obs.clone(), None)));
+    let (a, b) = (emb(&module, &seq), emb(&module, &other));
+    assert!(a.iter().zip(&b).any(|(x, y)| (x - y).abs() > 1e-6));
+
+    check_config(
+        cfg,
+        &[
+            "observation.task_film",
+            "observation.task_position",
+            "observation.convs2d",
+            "sequence.gru",
+        ],
+    );
+}
