@@ -58,6 +58,15 @@ fn conv_out(len: usize, kernel: usize, stride: usize) -> usize {
     (len - kernel) / stride + 1
 }
 
+/// Cell `i` of `n` mapped onto `[-1, 1]` (0 for a single cell).
+fn unit_coordinate(i: usize, n: usize) -> f32 {
+    if n > 1 {
+        2.0 * i as f32 / (n - 1) as f32 - 1.0
+    } else {
+        0.0
+    }
+}
+
 /// The centre of each output cell of a valid `k × k`, stride-`s` convolution over an `h × w`
 /// map, as `(x, y)` in `[-1, 1]` of the input map: `[ho·wo, 2]`, row-major.
 pub fn output_coordinates(
@@ -69,17 +78,13 @@ pub fn output_coordinates(
     s: usize,
     device: &Device,
 ) -> Tensor<2> {
-    let scale = |i: usize, n: usize| {
-        if n > 1 {
-            2.0 * i as f32 / (n - 1) as f32 - 1.0
-        } else {
-            0.0
-        }
-    };
     let mut v = Vec::with_capacity(ho * wo * 2);
     for oy in 0..ho {
         for ox in 0..wo {
-            v.extend([scale(ox * s + k / 2, w), scale(oy * s + k / 2, h)]);
+            v.extend([
+                unit_coordinate(ox * s + k / 2, w),
+                unit_coordinate(oy * s + k / 2, h),
+            ]);
         }
     }
     Tensor::from_data(TensorData::new(v, [ho * wo, 2]), device)
@@ -307,18 +312,11 @@ impl ObservationModule {
     pub fn grid_centroids(&self, obs: Tensor<2>) -> Tensor<2> {
         let [b, _] = obs.dims();
         let (c, h, w) = (self.channels, self.height, self.width);
-        let scale = |i: usize, n: usize| {
-            if n > 1 {
-                2.0 * i as f32 / (n - 1) as f32 - 1.0
-            } else {
-                0.0
-            }
-        };
         // Columns x, y and 1 (the mass) for every cell, row-major.
         let mut moments = Vec::with_capacity(h * w * 3);
         for y in 0..h {
             for x in 0..w {
-                moments.extend([scale(x, w), scale(y, h), 1.0]);
+                moments.extend([unit_coordinate(x, w), unit_coordinate(y, h), 1.0]);
             }
         }
         let moments = Tensor::<2>::from_data(TensorData::new(moments, [h * w, 3]), &obs.device());
