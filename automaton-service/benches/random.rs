@@ -7,6 +7,9 @@
 //! `ltl2tgba` is on `PATH` (or named by `SPOT_LTL2TGBA`) it also runs `ltl2tgba -D -B` on the
 //! same formulae and prints the ratios, split by whether Spot's automaton is deterministic (ours
 //! are, but for ε-jumps: the policy follows one run); Spot is never needed to build or test.
+//! Without Spot the comparison reads Spot's sizes recorded in `data/spot_sizes.txt` (Spot
+//! 2.10.6 on seeds 1 and 2, matched by formula text); `RANDOM_SPOT_TABLE=FILE` appends the
+//! set's rows from the installed Spot to FILE, in that file's form.
 //! `RANDOM_SEED` picks another set; `RANDOM_CSV=FILE` writes one row per formula;
 //! `RANDOM_UNSIMPLIFIED=1` translates without the formula and state rewrites and
 //! `RANDOM_UNREDUCED=1` without the language-equivalence merges after the bisimulation and
@@ -72,6 +75,52 @@ fn spot_sizes(texts: &[String], args: &[&str]) -> Option<Vec<Option<Spot>>> {
     (sizes.len() == texts.len()).then_some(sizes)
 }
 
+/// Spot's sizes recorded in `data/spot_sizes.txt` for `seed`'s formulae, `-D -B` and `-D -P`,
+/// or `None` where any formula is missing (another generator, another `RANDOM_N`).
+type Recorded = (Vec<Option<Spot>>, Vec<Option<Spot>>);
+
+fn recorded_spot_sizes(seed: u64, texts: &[String]) -> Option<Recorded> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/spot_sizes.txt");
+    let table = std::fs::read_to_string(path).ok()?;
+    let mut rows = std::collections::HashMap::new();
+    for line in table
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+    {
+        let mut cells = line.splitn(5, ' ');
+        let (Some(s), Some(b), Some(d), Some(p), Some(f)) = (
+            cells.next(),
+            cells.next(),
+            cells.next(),
+            cells.next(),
+            cells.next(),
+        ) else {
+            continue;
+        };
+        if s.parse() != Ok(seed) {
+            continue;
+        }
+        let (Ok(b), Ok(p)) = (b.parse(), p.parse()) else {
+            continue;
+        };
+        rows.insert(f.to_string(), (b, d == "1", p));
+    }
+    let mut buchi = Vec::with_capacity(texts.len());
+    let mut parity = Vec::with_capacity(texts.len());
+    for t in texts {
+        let &(states, deterministic, p) = rows.get(t)?;
+        buchi.push(Some(Spot {
+            states,
+            deterministic,
+        }));
+        parity.push(Some(Spot {
+            states: p,
+            deterministic: true,
+        }));
+    }
+    Some((buchi, parity))
+}
+
 fn main() {
     let n: usize = env_or("RANDOM_N", 400);
     let seed: u64 = env_or("RANDOM_SEED", 1);
@@ -103,11 +152,35 @@ fn main() {
         millis.push(start.elapsed().as_secs_f64() * 1e3);
         ours.push(states);
     }
-    let spot = spot_sizes(&texts, &["-D", "-B"]);
+    let mut spot = spot_sizes(&texts, &["-D", "-B"]);
     // Only where Spot's Büchi automaton is there: the comparison below needs both.
-    let spot_det = spot
+    let mut spot_det = spot
         .as_ref()
         .and_then(|_| spot_sizes(&texts, &["-D", "-P"]));
+    if let (Ok(path), Some(b), Some(p)) = (std::env::var("RANDOM_SPOT_TABLE"), &spot, &spot_det) {
+        let mut rows = String::new();
+        for i in 0..n {
+            if let (Some(b), Some(p)) = (b[i], p[i]) {
+                let det = usize::from(b.deterministic);
+                rows += &format!("{seed} {} {det} {} {}\n", b.states, p.states, texts[i]);
+            }
+        }
+        let appended = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .and_then(|mut f| f.write_all(rows.as_bytes()));
+        if let Err(e) = appended {
+            eprintln!("cannot append to {path}: {e}");
+        }
+    }
+    if spot.is_none()
+        && let Some((b, p)) = recorded_spot_sizes(seed, &texts)
+    {
+        println!("(Spot not found: its sizes recorded in data/spot_sizes.txt)");
+        spot = Some(b);
+        spot_det = Some(p);
+    }
 
     if let Ok(path) = std::env::var("RANDOM_CSV") {
         let mut csv = String::from("formula,ours,spot_d_b,spot_deterministic,spot_d_p,ms\n");
@@ -147,7 +220,7 @@ fn main() {
         println!("  {:>5} states  {}", ours[i].unwrap_or(0), texts[i]);
     }
     let Some(spot) = spot else {
-        println!("(Spot's ltl2tgba not found: no comparison)");
+        println!("(Spot's ltl2tgba not found and no recorded sizes for this set: no comparison)");
         return;
     };
     let both: Vec<(usize, usize, Spot)> = (0..n)
