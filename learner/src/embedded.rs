@@ -28,6 +28,10 @@ pub struct TrainOptions {
     pub config: TrainConfig,
     /// Continue from `out`'s checkpoint.
     pub resume: bool,
+    /// A fresh run (not a resume) whose network starts from these weights (a `.safetensors`
+    /// file of a run with the same network) instead of a random initialisation; the optimizer,
+    /// counters and curricula start afresh.
+    pub init_weights: Option<PathBuf>,
     pub props: PropSetKind,
     pub progress: bool,
     /// Evaluate on the reach-avoid templates every this many updates (0: never).

@@ -35,6 +35,13 @@ pub enum LearnerError {
     Checkpoint(String),
     #[error("the checkpoint's weights: {0}")]
     Weights(#[from] policy::weights::WeightsError),
+    /// `--init-weights` named weights that do not fit the run's network.
+    #[error("initial weights {}: {source}", path.display())]
+    InitWeights {
+        path: PathBuf,
+        #[source]
+        source: policy::weights::WeightsError,
+    },
     /// `--resume` found a checkpoint of another run.
     #[error("checkpoint in {} is {found}, not {wanted}", run.display())]
     OtherRun {

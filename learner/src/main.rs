@@ -75,6 +75,11 @@ struct RunArgs {
     /// Continue from the run directory's checkpoint.
     #[arg(long)]
     resume: bool,
+    /// Start the network from these weights (a `.safetensors` file of a run with the same
+    /// network, e.g. its `final.safetensors`) instead of a random initialisation: a warm start,
+    /// with a fresh optimizer, counters and curriculum. Not with `--resume`.
+    #[arg(long, value_name = "FILE", conflicts_with = "resume")]
+    init_weights: Option<PathBuf>,
     /// Train on the continuous proposition set (default for XYZ/XYXY) rather than the
     /// discrete training set.
     #[arg(long)]
@@ -154,6 +159,7 @@ impl RunArgs {
             out: self.out.clone(),
             config,
             resume: self.resume,
+            init_weights: self.init_weights.clone(),
             props,
             progress: !self.quiet,
             eval_every: self.eval_every,

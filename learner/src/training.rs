@@ -355,6 +355,9 @@ fn restore(
     ppo: &mut Ppo,
 ) -> Result<Start, LearnerError> {
     if !opts.run.resume {
+        if let Some(path) = &opts.run.init_weights {
+            load_initial_weights(ppo, path)?;
+        }
         return Ok(Start {
             update: 0,
             step: 0,
@@ -399,6 +402,21 @@ fn restore(
         reseed: reseed_from(update, &curricula),
         curricula,
     })
+}
+
+/// A warm start (`--init-weights`): the network from another run's weights, at version 0 so
+/// that this run's versions count its own updates.
+fn load_initial_weights(ppo: &mut Ppo, path: &std::path::Path) -> Result<(), LearnerError> {
+    let bytes =
+        std::fs::read(path).map_err(LearnerError::io("reading the initial weights", path))?;
+    ppo.load_weights(&bytes)
+        .map_err(|source| LearnerError::InitWeights {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    ppo.version = 0;
+    tracing::info!(path = %path.display(), "starting from these weights");
+    Ok(())
 }
 
 /// A checkpoint's curriculum states that fit the run's curriculum; each one that does not is
@@ -867,6 +885,16 @@ fn write_run_files(opts: &LearnerOptions, net: &policy::NetConfig) -> Result<(),
     });
     if let Some(n) = opts.run.rgb_grid {
         run_info["rgb_grid"] = n.into();
+    }
+    if let Some(path) = &opts.run.init_weights {
+        run_info["init_weights"] = path.display().to_string().into();
+    } else if opts.run.resume {
+        // A resumed warm start still says where it started.
+        let earlier = std::fs::read_to_string(opts.run.out.join("run.json")).ok();
+        let earlier = earlier.and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        if let Some(from) = earlier.as_ref().and_then(|v| v.get("init_weights")) {
+            run_info["init_weights"] = from.clone();
+        }
     }
     write("run.json", run_info.to_string())?;
     let net = serde_json::to_string_pretty(net)

@@ -3,7 +3,8 @@
 //! one go (checkpoints every 2 updates, so both pass a checkpoint boundary at update 2); for a
 //! synchronous run and for a pipelined one with two actors. And a seed fixes a whole run: two
 //! fresh runs with two actors write the same metrics and the same final weights file, byte for
-//! byte.
+//! byte. A warm start (`init_weights`) begins from the weights it names, and refuses weights of
+//! another network.
 
 mod common;
 
@@ -114,4 +115,63 @@ fn a_seed_fixes_the_whole_run() {
     assert_eq!(first.0.len(), 3);
     assert_eq!(first.0, second.0, "same seed, same metrics");
     assert!(first.1 == second.1, "same seed, same final weights file");
+}
+
+#[test]
+fn a_warm_start_begins_from_the_given_weights() {
+    let _one_at_a_time = serial();
+    let base = Scratch::new("warm-start");
+    let config = |updates: u64| {
+        let mut c = small_xyz(8, 32, updates);
+        c.ppo.minibatch_size = 64;
+        c.ppo.epochs = 2;
+        c
+    };
+    let source = base.join("source");
+    train(&xyz_run(&source, 5, config(2), false)).unwrap();
+    let weights = source.join("final.safetensors");
+    let trained = std::fs::read(&weights).unwrap();
+
+    // No updates: the run's weights are the source's, tensor for tensor.
+    let still = base.join("still");
+    let mut opts = xyz_run(&still, 9, config(0), false);
+    opts.init_weights = Some(weights.clone());
+    assert_eq!(train(&opts).unwrap().updates, 0);
+    let kept = std::fs::read(still.join("final.safetensors")).unwrap();
+    assert_eq!(tensors(&kept), tensors(&trained));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(still.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["init_weights"], weights.display().to_string());
+
+    // One update from the source's weights collects with them: its rollout differs from a
+    // fresh start's with the same seed, and resuming it keeps the record of where it began.
+    let warm = base.join("warm");
+    let mut opts = xyz_run(&warm, 9, config(1), false);
+    opts.init_weights = Some(weights.clone());
+    let warm_rows = rows(&train(&opts).unwrap(), 0);
+    let cold_rows = rows(
+        &train(&xyz_run(&base.join("cold"), 9, config(1), false)).unwrap(),
+        0,
+    );
+    assert_eq!((warm_rows.len(), cold_rows.len()), (1, 1));
+    assert_ne!(warm_rows, cold_rows);
+    train(&xyz_run(&warm, 9, config(2), true)).unwrap();
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(warm.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["init_weights"], weights.display().to_string());
+
+    // Weights of another network are refused with the file named, before any training.
+    let mut wide = config(1);
+    wide.sizes.insert(
+        "actor_critic".into(),
+        toml::Value::try_from([48, 48]).unwrap(),
+    );
+    let mut opts = xyz_run(&base.join("wide"), 9, wide, false);
+    opts.init_weights = Some(weights.clone());
+    let err = train(&opts).unwrap_err().to_string();
+    assert!(
+        err.contains("initial weights") && err.contains("final.safetensors"),
+        "{err}"
+    );
+    assert!(!base.join("wide").join("final.safetensors").exists());
 }

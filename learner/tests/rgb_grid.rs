@@ -32,6 +32,7 @@ fn options(out: &std::path::Path, grid: Option<usize>, resume: bool) -> TrainOpt
         out: out.to_path_buf(),
         config: tiny_rgb(),
         resume,
+        init_weights: None,
         props: PropSetKind::Train,
         progress: false,
         eval_every: 0,

@@ -194,7 +194,8 @@ pub fn check_finite(bytes: &[u8]) -> Result<(), WeightsError> {
     Ok(())
 }
 
-/// Loads weights into `model` (all parameters must be present, shaped alike and finite);
+/// Loads weights into `model` (all parameters must be present, shaped alike and finite, and no
+/// other tensor in the file);
 /// returns the version. On any error `model` is left as it was.
 pub fn load(model: &mut ActorCritic, bytes: &[u8]) -> Result<u64, WeightsError> {
     let (version, _) = read_header(bytes)?;
@@ -209,6 +210,14 @@ pub fn load(model: &mut ActorCritic, bytes: &[u8]) -> Result<u64, WeightsError> 
         return Err(WeightsError::Mismatch(format!(
             "missing {:?}",
             result.missing
+        )));
+    }
+    // A tensor the network has no place for means another network (e.g. one with the task
+    // FiLM), whose behaviour these weights would not reproduce.
+    if !result.unused.is_empty() {
+        return Err(WeightsError::Mismatch(format!(
+            "not in this network: {:?}",
+            result.unused
         )));
     }
     *model = candidate;
@@ -260,6 +269,48 @@ pub(crate) mod tests {
         };
         let mut c = build(&other, &device, 3);
         assert!(load(&mut c, &bytes).is_err());
+    }
+
+    /// Weights of a network with parameters more (the task FiLM of the first convolution) do
+    /// not load into one without them, nor the other way round: neither would act as the
+    /// network that was saved.
+    #[test]
+    fn weights_of_a_network_with_more_parameters_are_refused_both_ways() {
+        let device = crate::cpu_device();
+        let plain = NetConfig {
+            max_props: 4,
+            sizes: Sizes::tiny(),
+            ..NetConfig::new(
+                Method::Plato,
+                ObsSpace::Grid {
+                    channels: 2,
+                    height: 9,
+                    width: 9,
+                },
+                ActionSpace::Discrete { n: 5 },
+                vec![PredicateSpec::new("loc", 2)],
+            )
+        };
+        let film = NetConfig {
+            grid_task_film: true,
+            ..plain.clone()
+        };
+        let from_film = to_bytes(&build(&film, &device, 1), &film, 3).unwrap();
+        let from_plain = to_bytes(&build(&plain, &device, 1), &plain, 3).unwrap();
+        let mut p = build(&plain, &device, 2);
+        let before = to_vec(p.head.weight.val());
+        match load(&mut p, &from_film) {
+            Err(WeightsError::Mismatch(m)) => assert!(m.contains("not in this network"), "{m}"),
+            other => panic!("FiLM weights into a network without it: {other:?}"),
+        }
+        assert_eq!(to_vec(p.head.weight.val()), before);
+        let mut f = build(&film, &device, 2);
+        match load(&mut f, &from_plain) {
+            Err(WeightsError::Mismatch(m)) => assert!(m.contains("missing"), "{m}"),
+            other => panic!("weights without the FiLM into a network with it: {other:?}"),
+        }
+        assert_eq!(load(&mut f, &from_film).unwrap(), 3);
+        assert_eq!(load(&mut p, &from_plain).unwrap(), 3);
     }
 
     #[test]

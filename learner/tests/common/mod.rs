@@ -70,6 +70,7 @@ pub fn xyz_run(out: &Path, seed: u64, config: TrainConfig, resume: bool) -> Trai
         out: out.to_path_buf(),
         config,
         resume,
+        init_weights: None,
         props: PropSetKind::Continuous,
         progress: false,
         eval_every: 0,
