@@ -890,10 +890,13 @@ fn write_run_files(opts: &LearnerOptions, net: &policy::NetConfig) -> Result<(),
         run_info["init_weights"] = path.display().to_string().into();
     } else if opts.run.resume {
         // A resumed warm start still says where it started.
-        let earlier = std::fs::read_to_string(opts.run.out.join("run.json")).ok();
-        let earlier = earlier.and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-        if let Some(from) = earlier.as_ref().and_then(|v| v.get("init_weights")) {
-            run_info["init_weights"] = from.clone();
+        match crate::eval::run_info(&opts.run.out) {
+            Ok(earlier) => {
+                if let Some(from) = earlier.get("init_weights") {
+                    run_info["init_weights"] = from.clone();
+                }
+            }
+            Err(e) => tracing::warn!("resuming without the earlier run.json ({e})"),
         }
     }
     write("run.json", run_info.to_string())?;
