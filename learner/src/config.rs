@@ -45,6 +45,11 @@ pub struct PpoConfig {
     /// the paper keeps it constant).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub anneal_ent: bool,
+    /// With `anneal_lr` / `anneal_ent`: hold the rates until the run's last this many steps,
+    /// then decay them linearly to 0, so that a finish resumed from any step anneals alike.
+    /// Absent: the decay spans all of `total_steps`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anneal_last_steps: Option<u64>,
 }
 
 impl PpoConfig {
@@ -70,6 +75,7 @@ impl PpoConfig {
             bootstrap_truncated: false,
             anneal_lr: false,
             anneal_ent: false,
+            anneal_last_steps: None,
         }
     }
 
@@ -123,10 +129,18 @@ impl PpoConfig {
         (self.ent_coef as f64 * self.remaining(update)) as f32
     }
 
-    /// `1 − update / updates` in [0, 1], `updates` the run's updates over `total_steps`.
+    /// The share of the rates left at `update`, in [0, 1]: `1 − update / updates` over the
+    /// run's `updates`, or with `anneal_last_steps` N the steps left over N, capped at 1.
     fn remaining(&self, update: u64) -> f64 {
-        let updates = (self.total_steps as f64 / self.batch_size().max(1) as f64).ceil();
-        (1.0 - update as f64 / updates.max(1.0)).clamp(0.0, 1.0)
+        let batch = self.batch_size().max(1) as f64;
+        let updates = (self.total_steps as f64 / batch).ceil().max(1.0);
+        match self.anneal_last_steps {
+            None => (1.0 - update as f64 / updates).clamp(0.0, 1.0),
+            Some(n) => {
+                let left = (updates - update as f64).max(0.0) * batch;
+                (left / (n.max(1) as f64)).clamp(0.0, 1.0)
+            }
+        }
     }
 
     pub fn validate(&self) -> Result<(), String> {
@@ -143,6 +157,9 @@ impl PpoConfig {
         }
         if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
             return Err("ppo.gamma and ppo.gae_lambda must lie in [0, 1]".into());
+        }
+        if self.anneal_last_steps == Some(0) {
+            return Err("ppo.anneal_last_steps must be positive".into());
         }
         if !self.learning_rate.is_finite() || self.learning_rate <= 0.0 {
             return Err("ppo.learning_rate must be positive".into());
@@ -599,12 +616,18 @@ mod tests {
         }
     }
 
+    fn ten_updates_of_40_steps() -> PpoConfig {
+        PpoConfig {
+            num_envs: 4,
+            num_steps: 10,
+            total_steps: 400,
+            ..PpoConfig::paper("xyz")
+        }
+    }
+
     #[test]
     fn annealed_learning_rate_falls_linearly_to_zero_over_the_run() {
-        let mut c = PpoConfig::paper("xyz");
-        c.num_envs = 4;
-        c.num_steps = 10;
-        c.total_steps = 400; // 10 updates of 40 steps
+        let mut c = ten_updates_of_40_steps();
         assert_eq!(c.learning_rate_at(7), c.learning_rate);
         c.anneal_lr = true;
         let lr: Vec<f64> = (0..12).map(|u| c.learning_rate_at(u)).collect();
@@ -624,5 +647,37 @@ mod tests {
         assert_eq!(c.ent_coef_at(10), 0.0);
         assert_eq!(c.learning_rate_at(5), c.learning_rate);
         assert!(toml::to_string(&c).unwrap().contains("anneal_ent = true"));
+    }
+
+    #[test]
+    fn anneal_over_the_last_steps_holds_then_falls_to_zero() {
+        let mut c = ten_updates_of_40_steps();
+        c.anneal_lr = true;
+        c.anneal_ent = true;
+        c.anneal_last_steps = Some(160); // the last 4 updates
+        for u in 0..=6 {
+            assert_eq!(c.learning_rate_at(u), c.learning_rate, "update {u}");
+        }
+        for u in 6..=12u64 {
+            let left = (10u64.saturating_sub(u) * 40) as f64 / 160.0;
+            let want = c.learning_rate * left.min(1.0);
+            assert!((c.learning_rate_at(u) - want).abs() < 1e-15, "update {u}");
+            let ent = c.ent_coef as f64 * left.min(1.0);
+            assert!((c.ent_coef_at(u) as f64 - ent).abs() < 1e-9, "update {u}");
+        }
+        // A longer run with the same window anneals its last 4 updates the same way.
+        let mut longer = c.clone();
+        longer.total_steps = 4000;
+        for k in 0..=4u64 {
+            assert_eq!(longer.learning_rate_at(96 + k), c.learning_rate_at(6 + k));
+        }
+        // Round-trips through TOML; written only when set; zero refused.
+        let text = toml::to_string(&c).unwrap();
+        assert!(text.contains("anneal_last_steps = 160"), "{text}");
+        assert_eq!(toml::from_str::<PpoConfig>(&text).unwrap(), c);
+        c.anneal_last_steps = None;
+        assert!(!toml::to_string(&c).unwrap().contains("anneal_last_steps"));
+        c.anneal_last_steps = Some(0);
+        assert!(c.validate().unwrap_err().contains("anneal_last_steps"));
     }
 }
