@@ -643,19 +643,21 @@ fn distances(from: usize, open: impl Fn(usize) -> bool) -> Vec<Option<usize>> {
     d
 }
 
-/// A one-step FalloutWorld task, decoded: its goal cell, avoided cells and threshold.
+/// A FalloutWorld task's step, decoded: its first goal cell, every goal cell, the avoided
+/// cells and the threshold.
 struct OneStep {
     goal: usize,
+    goals: Vec<usize>,
     avoided: Vec<usize>,
     tol: Option<f64>,
 }
 
-/// Calls `visit` on 300 sampled one-step tasks of `shape` (each checked for feasibility) with
-/// the map they were drawn on.
-fn one_step_tasks(
+/// Calls `visit` on 300 sampled tasks of `shape` (each checked for feasibility) with the map
+/// they were drawn on and their steps.
+fn fallout_tasks(
     shape: ReachAvoidShape,
     seed: u64,
-    mut visit: impl FnMut(&FalloutWorld, OneStep),
+    mut visit: impl FnMut(&FalloutWorld, &[OneStep]),
 ) {
     let shape = TaskShape::ReachAvoid(shape);
     let mut env = AnyEnv::by_kind(EnvKind::Fallout);
@@ -668,17 +670,48 @@ fn one_step_tasks(
         };
         let w = env.as_fallout().unwrap();
         fallout_feasible(w, &spec).unwrap_or_else(|e| panic!("{}: {e}", spec.sequence));
-        let step = &spec.sequence.steps[0];
         let cell = |p: &Proposition| p.params[1] as usize * SIDE + p.params[0] as usize;
-        let avoid = atoms(&step.avoid);
-        let task = OneStep {
-            goal: cell(&atoms(&step.reach)[0]),
-            avoided: avoid.iter().filter(|p| p.name == "loc").map(cell).collect(),
-            tol: avoid.iter().find(|p| p.name == "rad").map(|p| p.params[0]),
-        };
-        visit(w, task);
+        let steps: Vec<OneStep> = spec
+            .sequence
+            .steps
+            .iter()
+            .map(|step| {
+                let goals: Vec<usize> = atoms(&step.reach).iter().map(cell).collect();
+                let avoid = atoms(&step.avoid);
+                OneStep {
+                    goal: goals[0],
+                    goals,
+                    avoided: avoid.iter().filter(|p| p.name == "loc").map(cell).collect(),
+                    tol: avoid.iter().find(|p| p.name == "rad").map(|p| p.params[0]),
+                }
+            })
+            .collect();
+        visit(w, &steps);
         n += 1;
     }
+}
+
+/// [`fallout_tasks`] for one-step shapes: `visit` sees the only step.
+fn one_step_tasks(
+    shape: ReachAvoidShape,
+    seed: u64,
+    mut visit: impl FnMut(&FalloutWorld, OneStep),
+) {
+    fallout_tasks(shape, seed, |w, steps| {
+        let mut steps = steps.iter();
+        let (Some(step), None) = (steps.next(), steps.next()) else {
+            panic!("a one-step shape gave another length");
+        };
+        visit(
+            w,
+            OneStep {
+                goal: step.goal,
+                goals: step.goals.clone(),
+                avoided: step.avoided.clone(),
+                tol: step.tol,
+            },
+        );
+    });
 }
 
 /// Share of one-step tasks whose avoided cell lies on a shortest path from the start to the
@@ -791,4 +824,113 @@ fn fallout_near_thresholds_cross_the_way_closely() {
         near_margin < 0.75 * drawn_margin,
         "margins: p_near 1 {near_margin}, 0 {drawn_margin}"
     );
+}
+
+/// Shares of two- and three-step tasks where (a) a step's goal was avoided first at the step
+/// before (of the steps that avoid a cell first),
+/// (b) a step avoids again every cell that the step before avoided (but its goal), (c) every
+/// step's threshold is one and the same.
+fn chain_shares(p_avoid_next: f64, p_keep_avoid: f64, p_same_rad: f64, seed: u64) -> [f64; 3] {
+    let shape = ReachAvoidShape {
+        n: Span::new(2, 3),
+        avoid: Span::new(1, 2),
+        p_rad: 1.0,
+        p_avoid_next,
+        p_keep_avoid,
+        p_same_rad,
+        ..ReachAvoidShape::plain(2, 1, 1)
+    };
+    let (mut next, mut kept, mut same) = (0, 0, 0);
+    let (mut promising, mut carrying, mut tasks) = (0, 0, 0);
+    fallout_tasks(shape, seed, |_, steps| {
+        for step in steps {
+            let mut cells = step.avoided.clone();
+            cells.sort_unstable();
+            cells.dedup();
+            assert_eq!(
+                cells.len(),
+                step.avoided.len(),
+                "a cell avoided twice in one step"
+            );
+            assert!(step.goals.iter().all(|g| !step.avoided.contains(g)));
+        }
+        for (k, pair) in steps.windows(2).enumerate() {
+            let (before, after) = (&pair[0], &pair[1]);
+            // A goal is promised by a cell first avoided at the step before.
+            let fresh = |c: &usize| k == 0 || !steps[k - 1].avoided.contains(c);
+            if before.avoided.iter().any(fresh) {
+                next += usize::from(after.goals.iter().any(|g| before.avoided.contains(g)));
+                promising += 1;
+            }
+            // A promised goal leaves the avoided set when it becomes the goal; the share
+            // counts the pairs where other cells were avoided before.
+            let carried: Vec<usize> = (before.avoided.iter().copied())
+                .filter(|c| !after.goals.contains(c))
+                .collect();
+            if !carried.is_empty() {
+                kept += usize::from(carried.iter().all(|c| after.avoided.contains(c)));
+                carrying += 1;
+            }
+        }
+        same += usize::from(steps.iter().all(|s| s.tol == steps[0].tol));
+        tasks += 1;
+    });
+    let share = |k: usize, n: usize| k as f64 / n as f64;
+    [
+        share(next, promising),
+        share(kept, carrying),
+        share(same, tasks),
+    ]
+}
+
+#[test]
+fn fallout_chains_reach_avoided_cells_and_keep_avoids_and_thresholds() {
+    // Each knob alone: what it asks for always happens, and never without it.
+    let [next, kept, same] = chain_shares(1.0, 0.0, 0.0, 21);
+    assert_eq!(next, 1.0, "p_avoid_next 1");
+    assert_eq!(kept, 0.0, "p_keep_avoid 0 (fresh cells every step)");
+    assert!(same < 0.3, "p_same_rad 0: {same}");
+    let [next, kept, _] = chain_shares(0.0, 1.0, 0.0, 22);
+    assert_eq!(next, 0.0, "p_avoid_next 0");
+    assert_eq!(kept, 1.0, "p_keep_avoid 1");
+    let [next, _, same] = chain_shares(0.0, 0.0, 1.0, 23);
+    assert_eq!(next, 0.0, "p_avoid_next 0");
+    assert_eq!(same, 1.0, "p_same_rad 1");
+    // All three at once, as ra18 (keep the threshold, avoid a cell, then reach it); every
+    // task is still feasible (checked by `fallout_tasks`).
+    let [next, kept, same] = chain_shares(1.0, 1.0, 1.0, 24);
+    assert_eq!([next, kept, same], [1.0, 1.0, 1.0]);
+    // At one half, each happens about half the time.
+    let [next, kept, same] = chain_shares(0.5, 0.5, 0.5, 25);
+    for (name, share) in [("next", next), ("kept", kept), ("same", same)] {
+        assert!((0.15..0.85).contains(&share), "{name} at 0.5: {share}");
+    }
+}
+
+#[test]
+fn sampler_probabilities_outside_the_unit_interval_are_rejected() {
+    for (name, value) in [
+        ("p_keep_avoid", 1.5),
+        ("p_avoid_next", -0.1),
+        ("p_rad", 2.0),
+    ] {
+        let mut shape = ReachAvoidShape::plain(2, 1, 1);
+        match name {
+            "p_keep_avoid" => shape.p_keep_avoid = value,
+            "p_avoid_next" => shape.p_avoid_next = value,
+            _ => shape.p_rad = value,
+        }
+        let mut cfg = simple(&[Some(0.9), None], 4, None);
+        cfg.env = EnvKind::Fallout;
+        cfg.stages[1].tasks.push(StageTask {
+            p: 0.5,
+            shape: TaskShape::ReachAvoid(shape),
+        });
+        let err = cfg.validate().unwrap_err();
+        assert!(
+            matches!(err, ConfigError::Probability { stage: 1, task: 1, name: n, .. } if n == name),
+            "{err}"
+        );
+        assert!(err.to_string().contains(name), "{err}");
+    }
 }

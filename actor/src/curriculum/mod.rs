@@ -121,6 +121,18 @@ pub struct ReachAvoidShape {
     /// the agent must tell cells just above a threshold from those under it.
     #[serde(default)]
     pub p_near: f64,
+    /// Fallout: probability that every step with a `rad` instance avoids the first one's
+    /// threshold, as ra16–ra18 do (drawn apart, two steps share one in a seventh of tasks).
+    #[serde(default)]
+    pub p_same_rad: f64,
+    /// Fallout: probability that a step after the first avoids the previous step's cells
+    /// again, as ra17 does (otherwise a cell is avoided at one step at most).
+    #[serde(default)]
+    pub p_keep_avoid: f64,
+    /// Fallout: probability that a step's first avoided cell is the next step's goal, as in
+    /// ra18 and φ23 (avoid a cell until another is reached, then reach it).
+    #[serde(default)]
+    pub p_avoid_next: f64,
     /// XYXY stage 3: step 1 reaches `xy_i`, step 2 reaches `xy_i & xy_j`.
     #[serde(default)]
     pub scaffold: bool,
@@ -139,6 +151,9 @@ impl ReachAvoidShape {
             p_rad: 0.0,
             p_block: 0.0,
             p_near: 0.0,
+            p_same_rad: 0.0,
+            p_keep_avoid: 0.0,
+            p_avoid_next: 0.0,
             scaffold: false,
         }
     }
@@ -173,6 +188,25 @@ pub struct StageTask {
     pub p: f64,
     #[serde(flatten)]
     pub shape: TaskShape,
+}
+
+impl StageTask {
+    /// The probabilities that the task's sampler draws against, by their config names (`p`
+    /// is a weight within the stage, normalised over its tasks).
+    fn probabilities(&self) -> Vec<(&'static str, f64)> {
+        let mut ps = Vec::new();
+        if let TaskShape::ReachAvoid(s) = &self.shape {
+            ps.extend([
+                ("p_rad", s.p_rad),
+                ("p_block", s.p_block),
+                ("p_near", s.p_near),
+                ("p_same_rad", s.p_same_rad),
+                ("p_keep_avoid", s.p_keep_avoid),
+                ("p_avoid_next", s.p_avoid_next),
+            ]);
+        }
+        ps
+    }
 }
 
 /// One stage.
@@ -307,6 +341,16 @@ pub enum ConfigError {
     },
     #[error("a curriculum state that does not fit its configuration: {0}")]
     State(String),
+    #[error(
+        "stage {stage} of the {env} curriculum: task {task}'s {name} is {value}, not in [0, 1]"
+    )]
+    Probability {
+        env: EnvKind,
+        stage: usize,
+        task: usize,
+        name: &'static str,
+        value: f64,
+    },
 }
 
 impl CurriculumConfig {
@@ -368,6 +412,19 @@ impl CurriculumConfig {
                     env: self.env,
                     stage: i,
                 });
+            }
+            for (k, t) in s.tasks.iter().enumerate() {
+                for (name, value) in t.probabilities() {
+                    if !(0.0..=1.0).contains(&value) {
+                        return Err(ConfigError::Probability {
+                            env: self.env,
+                            stage: i,
+                            task: k,
+                            name,
+                            value,
+                        });
+                    }
+                }
             }
         }
         Ok(())

@@ -15,7 +15,10 @@
 //!   with probability `p_block` the first avoided cell is then moved onto a shortest path to
 //!   the first goal, where the goals stay reachable around it; with probability `p_near`
 //!   a step's threshold is redrawn as the highest of 8 draws that this path still crosses,
-//!   where start and goals stay under it and the goal reachable.
+//!   where start and goals stay under it and the goal reachable. With `p_same_rad` every
+//!   step takes the first step's threshold; with `p_keep_avoid` a step avoids the previous
+//!   step's cells again; with `p_avoid_next` a step's first fresh avoided cell is the next
+//!   step's goal (otherwise a cell is avoided or reached at one step at most).
 //!   Start and goals must lie at or under the task's lowest threshold and be reachable
 //!   through such cells ([`FalloutWorld::task_feasible`], the paper's validity check); the map
 //!   is redrawn when no such task exists. Every task returned is feasible by construction.
@@ -230,9 +233,16 @@ fn fallout_reach_avoid(
     let n = s.n.draw(rng).max(1) as usize;
     let set = crate::env::Env::propset(w);
     // Thresholds first: the lowest one bounds the start and every goal.
-    let tols: Vec<Option<f64>> = (0..n)
+    let mut tols: Vec<Option<f64>> = (0..n)
         .map(|_| (rng.random::<f64>() < s.p_rad).then(|| set.sample_rad(rng)))
         .collect();
+    // Draws happen only where a knob asks for them, so other shapes keep their streams.
+    if s.p_same_rad > 0.0 && rng.random::<f64>() < s.p_same_rad {
+        let first = tols.iter().flatten().next().copied();
+        for t in tols.iter_mut().filter(|t| t.is_some()) {
+            *t = first;
+        }
+    }
     let mut tol_min = tols.iter().flatten().copied().reduce(f64::min);
     let start = w.agent();
     if !w.safe(tol_min, start) {
@@ -251,12 +261,20 @@ fn fallout_reach_avoid(
     let mut goals: Vec<usize> = Vec::new();
     let mut steps = Vec::with_capacity(n);
     let mut step_tols = Vec::with_capacity(n);
-    for &drawn in tols.iter().take(n) {
+    // The previous step's avoided cells, and the goal that it promised this step.
+    let mut prev_avoid: Vec<usize> = Vec::new();
+    let mut promised: Option<usize> = None;
+    for (i, &drawn) in tols.iter().enumerate() {
         let mut tol = drawn;
         let a = s.avoid.draw(rng) as usize;
         let mut avoid_locs: Vec<usize> = Vec::with_capacity(a);
+        if i > 0 && s.p_keep_avoid > 0.0 && rng.random::<f64>() < s.p_keep_avoid {
+            avoid_locs.extend(prev_avoid.iter().filter(|&&c| Some(c) != promised));
+        }
+        let kept = avoid_locs.len();
+        let want = a.max(kept);
         for _ in 0..a * 8 {
-            if avoid_locs.len() == a {
+            if avoid_locs.len() == want {
                 break;
             }
             let c = set_locs[rng.random_range(0..set_locs.len())];
@@ -264,8 +282,22 @@ fn fallout_reach_avoid(
                 avoid_locs.push(c);
             }
         }
-        if avoid_locs.len() < a {
+        if avoid_locs.len() < want {
             return None;
+        }
+        // A promise replaces the first fresh cell with one that can be a goal (under every
+        // threshold of the task), to be reached at the next step.
+        let promise = i + 1 < n
+            && want > kept
+            && s.p_avoid_next > 0.0
+            && rng.random::<f64>() < s.p_avoid_next;
+        if promise {
+            let goals: Vec<usize> = set_locs
+                .iter()
+                .copied()
+                .filter(|&c| !used.contains(&c) && !avoid_locs.contains(&c) && w.safe(tol_min, c))
+                .collect();
+            avoid_locs[kept] = *goals.choose(rng)?;
         }
         let passable = |c: usize| !avoid_locs.contains(&c) && w.safe(tol, c);
         let region = reachable(&frontier, passable);
@@ -275,11 +307,19 @@ fn fallout_reach_avoid(
             .filter(|&c| region[c] && !used.contains(&c) && w.safe(tol_min, c))
             .collect();
         let r = (s.reach.draw(rng) as usize).max(1);
-        if cand.len() < r {
+        let mut reach: Vec<usize> = Vec::with_capacity(r);
+        if let Some(g) = promised {
+            if !region[g] || !w.safe(tol_min, g) {
+                return None;
+            }
+            reach.push(g);
+        }
+        if cand.len() < r - reach.len() {
             return None;
         }
         cand.shuffle(rng);
-        let reach: Vec<usize> = cand[..r].to_vec();
+        let fill = r - reach.len();
+        reach.extend_from_slice(&cand[..fill]);
         if tol.is_some() && s.p_near > 0.0 && rng.random::<f64>() < s.p_near {
             let keep: Vec<usize> = [start]
                 .iter()
@@ -292,11 +332,16 @@ fn fallout_reach_avoid(
                 tol_min = tol_min.map(|m| m.min(t));
             }
         }
-        // A blocking cell replaces the first random one where the goals stay reachable
-        // without it; the draw happens only where asked for, so other shapes keep their
-        // streams.
-        if a > 0 && s.p_block > 0.0 && rng.random::<f64>() < s.p_block {
-            let open = |c: usize| !avoid_locs[1..].contains(&c) && w.safe(tol, c);
+        // A blocking cell replaces the first fresh one where the goals stay reachable
+        // without it (not a promised goal, which must stay under every threshold).
+        if want > kept && !promise && s.p_block > 0.0 && rng.random::<f64>() < s.p_block {
+            let rest: Vec<usize> = avoid_locs
+                .iter()
+                .enumerate()
+                .filter(|&(k, _)| k != kept)
+                .map(|(_, &c)| c)
+                .collect();
+            let open = |c: usize| !rest.contains(&c) && w.safe(tol, c);
             if let Some(path) = fallout::shortest_path(&frontier, reach[0], open) {
                 let inner: Vec<usize> = path[1..path.len().saturating_sub(1)]
                     .iter()
@@ -306,11 +351,13 @@ fn fallout_reach_avoid(
                 if let Some(&block) = inner.choose(rng) {
                     let around = reachable(&frontier, |c| c != block && open(c));
                     if reach.iter().all(|&g| around[g]) {
-                        avoid_locs[0] = block;
+                        avoid_locs[kept] = block;
                     }
                 }
             }
         }
+        promised = promise.then(|| avoid_locs[kept]);
+        prev_avoid = avoid_locs.clone();
         used.extend(&avoid_locs);
         used.extend(&reach);
         goals.extend(&reach);
