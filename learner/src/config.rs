@@ -50,6 +50,10 @@ pub struct PpoConfig {
     /// Absent: the decay spans all of `total_steps`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub anneal_last_steps: Option<u64>,
+    /// The reward of a step that violates its task, in place of the tasks' −1 (the paper's):
+    /// a larger penalty weighs safety against speed in the critic's targets. Absent: −1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub violation_reward: Option<f32>,
 }
 
 impl PpoConfig {
@@ -76,6 +80,7 @@ impl PpoConfig {
             anneal_lr: false,
             anneal_ent: false,
             anneal_last_steps: None,
+            violation_reward: None,
         }
     }
 
@@ -160,6 +165,13 @@ impl PpoConfig {
         }
         if self.anneal_last_steps == Some(0) {
             return Err("ppo.anneal_last_steps must be positive".into());
+        }
+        if let Some(r) = self.violation_reward
+            && !(r.is_finite() && r < 0.0)
+        {
+            return Err(format!(
+                "ppo.violation_reward must be a negative number, got {r}"
+            ));
         }
         if !self.learning_rate.is_finite() || self.learning_rate <= 0.0 {
             return Err("ppo.learning_rate must be positive".into());
@@ -679,5 +691,21 @@ mod tests {
         assert!(!toml::to_string(&c).unwrap().contains("anneal_last_steps"));
         c.anneal_last_steps = Some(0);
         assert!(c.validate().unwrap_err().contains("anneal_last_steps"));
+    }
+
+    #[test]
+    fn violation_reward_round_trips_and_must_be_a_penalty() {
+        let mut c = ten_updates_of_40_steps();
+        assert!(!toml::to_string(&c).unwrap().contains("violation_reward"));
+        c.violation_reward = Some(-2.0);
+        let text = toml::to_string(&c).unwrap();
+        assert!(text.contains("violation_reward = -2.0"), "{text}");
+        assert_eq!(toml::from_str::<PpoConfig>(&text).unwrap(), c);
+        assert!(c.validate().is_ok());
+        for bad in [0.0, 1.0, f32::NAN, f32::NEG_INFINITY] {
+            c.violation_reward = Some(bad);
+            let e = c.validate().unwrap_err();
+            assert!(e.contains("ppo.violation_reward"), "{bad}: {e}");
+        }
     }
 }

@@ -71,12 +71,15 @@ struct Rollout {
 /// Generalised advantage estimation over one batch (step-major, `dones[t]` ends the episode
 /// after step `t`). With `bootstrap_truncated`, an episode cut by the time limit bootstraps
 /// from the critic's value of its last state (`final_values`) instead of counting as
-/// terminal. Returns (advantages, returns).
+/// terminal. With `violation_reward`, the reward of a step that ends its episode below 0 (a
+/// violation: every task's only negative reward, `actor::tasks`) is that value instead.
+/// Returns (advantages, returns).
 pub fn gae(
     batch: &TrajectoryBatch,
     gamma: f32,
     lambda: f32,
     bootstrap_truncated: bool,
+    violation_reward: Option<f32>,
 ) -> (Vec<f32>, Vec<f32>) {
     let (t_max, n) = (batch.num_steps, batch.num_envs);
     let mut adv = vec![0f32; t_max * n];
@@ -98,7 +101,11 @@ pub fn gae(
             } else {
                 next_value * nonterminal
             };
-            let delta = batch.rewards[i] + gamma * bootstrap - batch.values[i];
+            let reward = match violation_reward {
+                Some(r) if batch.dones[i] && batch.rewards[i] < 0.0 => r,
+                _ => batch.rewards[i],
+            };
+            let delta = reward + gamma * bootstrap - batch.values[i];
             last = delta + gamma * lambda * nonterminal * last;
             adv[i] = last;
         }
@@ -215,6 +222,7 @@ impl Ppo {
                 self.config.gamma,
                 self.config.gae_lambda,
                 self.config.bootstrap_truncated,
+                self.config.violation_reward,
             );
             let local: Vec<usize> = b
                 .contexts
@@ -535,7 +543,7 @@ mod tests {
             ..TrajectoryBatch::default()
         };
         let (g, l) = (0.9f32, 0.8f32);
-        let (adv, ret) = gae(&b, g, l, true);
+        let (adv, ret) = gae(&b, g, l, true, None);
         let d2 = 2.0 + g * 3.0 - 1.0;
         let d1 = 0.0 - 0.25; // terminal: no bootstrap
         let d0 = 1.0 + g * 0.25 - 0.5;
@@ -555,16 +563,44 @@ mod tests {
             final_values: vec![0.0, 0.75, 0.0],
             ..b
         };
-        let (terminal, _) = gae(&cut, g, l, false);
+        let (terminal, _) = gae(&cut, g, l, false, None);
         assert!(
             (terminal[1] - (0.0 - 0.25)).abs() < 1e-6,
             "without bootstrap a cut is terminal"
         );
-        let (adv, _) = gae(&cut, g, l, true);
+        let (adv, _) = gae(&cut, g, l, true, None);
         let d1 = 0.0 + g * 0.75 - 0.25;
         assert!((adv[1] - d1).abs() < 1e-6);
         assert!((adv[0] - (d0 + g * l * d1)).abs() < 1e-6);
         assert!((adv[2] - d2).abs() < 1e-6);
+    }
+
+    /// `violation_reward` is the batch with its violations' rewards rewritten, and touches
+    /// nothing else: a negative reward that does not end its episode, and a success, keep theirs.
+    #[test]
+    fn violation_reward_replaces_only_terminal_penalties() {
+        let b = TrajectoryBatch {
+            num_envs: 2,
+            num_steps: 4,
+            // env 0: a −1 mid-episode (not a violation), then a violation; env 1: a success.
+            rewards: vec![-1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0],
+            values: vec![0.1, -0.2, 0.3, 0.4, -0.5, 0.6, 0.7, -0.8],
+            dones: vec![false, false, false, false, true, true, false, false],
+            truncated: vec![false; 8],
+            final_values: vec![0.0; 8],
+            next_values: vec![0.9, -0.3],
+            ..TrajectoryBatch::default()
+        };
+        let mut rewritten = b.clone();
+        rewritten.rewards[4] = -2.5;
+        let (g, l) = (0.98f32, 0.95f32);
+        for bootstrap in [false, true] {
+            let (adv, ret) = gae(&b, g, l, bootstrap, Some(-2.5));
+            let (want_adv, want_ret) = gae(&rewritten, g, l, bootstrap, None);
+            assert_eq!((adv, ret), (want_adv, want_ret));
+            let (plain, _) = gae(&b, g, l, bootstrap, None);
+            assert_ne!(plain, gae(&b, g, l, bootstrap, Some(-2.5)).0);
+        }
     }
 
     /// The last line of defence: batches the validator accepts at its bounds, and one it would
