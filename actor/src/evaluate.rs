@@ -245,6 +245,19 @@ fn ltl(task: &mut Task) -> &mut LtlTask {
     }
 }
 
+/// FalloutWorld: the cells that the plan's next reach names (for the failure diagnostics).
+fn next_goal_cells(context: &Context) -> Vec<usize> {
+    context
+        .sequence
+        .steps
+        .first()
+        .map(|st| st.reach.propositions())
+        .unwrap_or_default()
+        .iter()
+        .filter_map(fallout::loc_cell)
+        .collect()
+}
+
 fn ltl_ref(task: &Task) -> &LtlTask {
     match &task.tracker {
         crate::tasks::Tracker::Ltl(t) => t,
@@ -504,6 +517,8 @@ pub fn evaluate(
                             .props
                             .iter()
                             .any(|p| fallout::loc_cell(p) == Some(cell));
+                        // Which step of the plan it broke, and where that step was headed.
+                        let goals = next_goal_cells(&slot.context);
                         tracing::debug!(
                             spec = %template.name,
                             step = slot.steps,
@@ -511,6 +526,8 @@ pub fn evaluate(
                             intensity = w.radiation()[cell],
                             thresholds = ?tols,
                             task_cell,
+                            plan_steps_left = slot.context.sequence.steps.len(),
+                            goals = ?goals.iter().map(|&g| fallout::cell_xy(g)).collect::<Vec<_>>(),
                             "violation"
                         );
                     }
@@ -521,16 +538,7 @@ pub fn evaluate(
                 {
                     // Where the time went: how far the agent ended from its plan's next goal.
                     let cell = w.agent();
-                    let goals: Vec<usize> = slot
-                        .context
-                        .sequence
-                        .steps
-                        .first()
-                        .map(|st| st.reach.propositions())
-                        .unwrap_or_default()
-                        .iter()
-                        .filter_map(fallout::loc_cell)
-                        .collect();
+                    let goals = next_goal_cells(&slot.context);
                     // Steps over open ground: the grid distance.
                     let (x, y) = fallout::cell_xy(cell);
                     let distance = goals
