@@ -14,6 +14,7 @@
 //! - [`report`]: several seeds and methods as the paper's tables and shaded curves;
 //! - [`props_report`]: the number-of-training-propositions ablation (RGB n³ grids);
 //! - [`checkpoint`]: exact resumption;
+//! - [`run_dir`]: a run's `run.json`, what it trained on;
 //! - [`stats`]: `learner-stats.json`, refusals per sender.
 //!
 //! # One training step, file by file
@@ -36,6 +37,7 @@ pub mod ppo;
 pub mod probe;
 pub mod props_report;
 pub mod report;
+pub mod run_dir;
 pub mod setup;
 pub mod signals;
 pub mod stats;

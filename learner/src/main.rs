@@ -419,8 +419,8 @@ fn run(cli: Cli) -> Result<(), String> {
                     .map_err(|e| format!("reading {}: {e}", run.join("net.json").display()))?,
             )
             .map_err(|e| e.to_string())?;
-            let env = learner::eval::run_env(&run)?;
-            let rgb_grid = learner::eval::run_rgb_grid(&run)?;
+            let env = learner::run_dir::run_env(&run)?;
+            let rgb_grid = learner::run_dir::run_rgb_grid(&run)?;
             let weights_arg = weights;
             let weights = checkpoint::select_weights(&run, &weights_arg)?;
             let mut policy = load_policy(&net, &weights)?;
@@ -486,10 +486,13 @@ fn run(cli: Cli) -> Result<(), String> {
                     .map_err(|e| format!("reading {}: {e}", run.join("net.json").display()))?,
             )
             .map_err(|e| format!("{}: {e}", run.join("net.json").display()))?;
-            let env = learner::eval::run_env(&run)?;
+            let env = learner::run_dir::run_env(&run)?;
             let policy = load_policy(&net, &checkpoint::select_weights(&run, &weights)?)?;
-            let rep =
-                learner::analysis::embedding_pca(&policy, env, learner::eval::run_rgb_grid(&run)?)?;
+            let rep = learner::analysis::embedding_pca(
+                &policy,
+                env,
+                learner::run_dir::run_rgb_grid(&run)?,
+            )?;
             if let Some(dir) = pca.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir)
                     .map_err(|e| format!("creating {}: {e}", dir.display()))?;

@@ -66,14 +66,14 @@ pub struct PropsReport {
 /// The grid side a run trained on, from its `run.json`: its `rgb_grid`, or the paper's 11 for
 /// an RGBZoneEnv run without one; other environments have no colour grid.
 pub fn run_grid(run: &Path) -> Result<usize, String> {
-    let env = crate::eval::run_env(run)?;
+    let env = crate::run_dir::run_env(run)?;
     if env != EnvKind::RgbZone {
         return Err(format!(
             "{}: a {env} run; the number-of-propositions ablation is RGBZoneEnv's",
             run.display()
         ));
     }
-    Ok(crate::eval::run_rgb_grid(run)?.unwrap_or(11))
+    Ok(crate::run_dir::run_rgb_grid(run)?.unwrap_or(11))
 }
 
 /// A run's evaluation at `budget`: the mean success and episode length of its last `window`

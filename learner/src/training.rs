@@ -890,7 +890,7 @@ fn write_run_files(opts: &LearnerOptions, net: &policy::NetConfig) -> Result<(),
         run_info["init_weights"] = path.display().to_string().into();
     } else if opts.run.resume {
         // A resumed warm start still says where it started.
-        match crate::eval::run_info(&opts.run.out) {
+        match crate::run_dir::run_info(&opts.run.out) {
             Ok(earlier) => {
                 if let Some(from) = earlier.get("init_weights") {
                     run_info["init_weights"] = from.clone();
