@@ -233,6 +233,7 @@ fn main() {
             .map(|(s, p)| TaskContext {
                 sequence: s,
                 props: p,
+                origin: None,
             })
             .collect();
         let enc = EncodedTensors::new(&net, &encode(&net, &ctxs), &device);

@@ -229,6 +229,12 @@ pub struct TrainConfig {
     /// (`policy::NetConfig::grid_task_film`). Not the paper's.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub grid_task_film: bool,
+    /// PlatoLTL over grid observations (FalloutWorld): predicates whose cell parameters are
+    /// also embedded as offsets from the agent's cell, e.g. `["loc"]`
+    /// (`policy::NetConfig::relative_predicates`; the run's network checks them). Not the
+    /// paper's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub relative_predicates: Vec<String>,
     /// A curriculum that replaces the paper's (Table 5) for the run's environment: `window`,
     /// `metric`, `fallback` and `[[curriculum.stages]]` as in `actor/data/curricula.toml`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -268,6 +274,7 @@ impl TrainConfig {
             grid_coordinates: false,
             grid_window: 0,
             grid_task_film: false,
+            relative_predicates: Vec::new(),
             curriculum: None,
         }
     }
@@ -615,6 +622,18 @@ mod tests {
         assert!(c.grid_task_film);
         let err = TrainConfig::from_toml(&format!("grid_task_film = 8\n{base}")).unwrap_err();
         assert!(err.contains("grid_task_film"), "{err}");
+        assert!(
+            !base.contains("relative_predicates"),
+            "the default is not written"
+        );
+        let c =
+            TrainConfig::from_toml(&format!("relative_predicates = [\"loc\"]\n{base}")).unwrap();
+        assert_eq!(c.relative_predicates, vec!["loc".to_string()]);
+        let back = TrainConfig::from_toml(&toml::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back.relative_predicates, c.relative_predicates);
+        let err =
+            TrainConfig::from_toml(&format!("relative_predicates = \"loc\"\n{base}")).unwrap_err();
+        assert!(err.contains("relative_predicates"), "{err}");
         let err = TrainConfig::from_toml(&format!("std_head = \"free\"\n{base}")).unwrap_err();
         assert!(err.contains("std_head") || err.contains("free"), "{err}");
         for (bad, says) in [

@@ -341,23 +341,28 @@ impl Ppo {
     fn minibatch(&self, data: &Rollout, chunk: &[usize]) -> Minibatch {
         let (obs_len, width) = (self.net.obs.len(), self.net.action.width());
         let m = chunk.len();
-        let mut local: FxHashMap<usize, usize> = FxHashMap::default();
-        let mut used: Vec<usize> = Vec::new();
+        // A context is a task's, and the agent's cell where embeddings depend on it.
+        let mut local: FxHashMap<(usize, Option<u32>), usize> = FxHashMap::default();
+        let mut used: Vec<(usize, Option<u32>)> = Vec::new();
         let ctx_of: Vec<i64> = chunk
             .iter()
             .map(|&i| {
-                let g = data.context_of[i];
-                *local.entry(g).or_insert_with(|| {
-                    used.push(g);
+                let cell = self
+                    .net
+                    .agent_cell(&data.obs[i * obs_len..(i + 1) * obs_len]);
+                let key = (data.context_of[i], cell);
+                *local.entry(key).or_insert_with(|| {
+                    used.push(key);
                     used.len() - 1
                 }) as i64
             })
             .collect();
         let contexts: Vec<TaskContext<'_>> = used
             .iter()
-            .map(|&g| TaskContext {
+            .map(|&(g, cell)| TaskContext {
                 sequence: &data.contexts[g].sequence,
                 props: &data.contexts[g].props,
+                origin: cell.map(|cell| self.net.cell_origin(cell)),
             })
             .collect();
         let encoded = EncodedTensors::new(&self.net, &encode(&self.net, &contexts), &self.device);

@@ -187,6 +187,9 @@ impl GoalBatch {
             .map(|i| TaskContext {
                 sequence: &self.sequences[i],
                 props: &self.props[i],
+                origin: net
+                    .agent_cell(&self.obs[i * 2 * CELLS..(i + 1) * 2 * CELLS])
+                    .map(|c| net.cell_origin(c)),
             })
             .collect();
         let enc = EncodedTensors::new(net, &encode(net, &contexts), device);

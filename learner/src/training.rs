@@ -165,6 +165,7 @@ pub fn run_learner(
     net.grid_coordinates = c.grid_coordinates;
     net.grid_window = c.grid_window;
     net.grid_task_film = c.grid_task_film;
+    net.relative_predicates = c.relative_predicates.clone();
     net.check_fits(net.obs, net.action, &net.predicates)
         .map_err(|e| LearnerError::Config(format!("{}: {e}", opts.run.env)))?;
     // The actors' curriculum: batches and checkpointed states are checked against it.

@@ -4,6 +4,8 @@
 use proto::{ActionSpace, ObsSpace, PredicateSpec, Proposition};
 use serde::{Deserialize, Serialize};
 
+use crate::observation::unit_coordinate;
+
 /// The sequence-conditioning method: PlatoLTL or one of the paper's baselines.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -324,6 +326,15 @@ pub struct NetConfig {
     /// side of the goal a cell lies on. Not the paper's.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub grid_task_film: bool,
+    /// Grid observations, PlatoLTL: predicates whose two parameters name a cell (FalloutWorld's
+    /// `loc`); each instance's parameter embedding also reads the cell's offset from the
+    /// agent's (both normalised as the grid coordinates are), so `loc(x,y)` embeds as "this
+    /// cell, that far from me" and a step towards or onto it is a comparison the sequence
+    /// embedding already made. The embedding then depends on the agent's cell, so sequences
+    /// are embedded per (context, cell) ([`crate::encode::TaskContext::origin`]). Not the
+    /// paper's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub relative_predicates: Vec<String>,
 }
 
 fn is_zero(v: &usize) -> bool {
@@ -358,6 +369,7 @@ impl NetConfig {
             grid_coordinates: false,
             grid_window: 0,
             grid_task_film: false,
+            relative_predicates: Vec::new(),
         }
     }
 
@@ -428,7 +440,101 @@ impl NetConfig {
                 self.grid_window
             ));
         }
+        self.check_relative_predicates()?;
         self.sizes.check_bounds()
+    }
+
+    /// [`NetConfig::relative_predicates`] name predicates of arity 2 of a PlatoLTL network
+    /// over grid observations, each once.
+    fn check_relative_predicates(&self) -> Result<(), String> {
+        if self.relative_predicates.is_empty() {
+            return Ok(());
+        }
+        if self.method != Method::Plato || !matches!(self.obs, ObsSpace::Grid { .. }) {
+            return Err(format!(
+                "relative_predicates need a PlatoLTL network over grid observations, this is {:?} over {:?}",
+                self.method, self.obs
+            ));
+        }
+        for (i, name) in self.relative_predicates.iter().enumerate() {
+            if self.relative_predicates[..i].contains(name) {
+                return Err(format!("relative_predicates names '{name}' twice"));
+            }
+            match self.predicates.iter().find(|p| &p.name == name) {
+                None => {
+                    return Err(format!(
+                        "relative_predicates names '{name}', which the network has no predicate for"
+                    ));
+                }
+                Some(p) if p.arity != 2 => {
+                    return Err(format!(
+                        "relative_predicates names '{name}', whose {} parameters are no cell (x, y)",
+                        p.arity
+                    ));
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether predicate `g` (an index into [`NetConfig::predicates`]) also embeds its offset
+    /// from the agent ([`NetConfig::relative_predicates`]).
+    pub fn is_relative(&self, g: usize) -> bool {
+        self.predicates
+            .get(g)
+            .is_some_and(|p| self.relative_predicates.contains(&p.name))
+    }
+
+    /// Whether sequence embeddings depend on the agent's cell.
+    pub fn embeds_relative(&self) -> bool {
+        !self.relative_predicates.is_empty()
+    }
+
+    /// Inputs of predicate `g`'s parameter embedding: its parameters, then for a relative
+    /// predicate their offsets from the agent.
+    pub fn param_input_width(&self, g: usize) -> usize {
+        let arity = self.predicates.get(g).map_or(0, |p| p.arity);
+        if self.is_relative(g) {
+            2 * arity
+        } else {
+            arity
+        }
+    }
+
+    /// The agent's cell in a grid observation row (channel 0's first largest value, as
+    /// [`crate::observation::ObservationModule::grid_window`] finds it), as an index
+    /// `y · width + x`; `None` without [`NetConfig::relative_predicates`] or grid observations.
+    pub fn agent_cell(&self, obs_row: &[f32]) -> Option<u32> {
+        let ObsSpace::Grid { height, width, .. } = self.obs else {
+            return None;
+        };
+        if !self.embeds_relative() {
+            return None;
+        }
+        let plane = &obs_row[..(height * width).min(obs_row.len())];
+        let mut best = 0usize;
+        for (i, &v) in plane.iter().enumerate() {
+            if v > plane[best] {
+                best = i;
+            }
+        }
+        Some(best as u32)
+    }
+
+    /// Cell `cell` (`y · width + x`) as the normalised `(x, y)` the offsets of relative
+    /// predicates start from: `2i/(n−1) − 1` on each axis, which is where a `loc` parameter
+    /// over `[0, n−1]` normalises to.
+    pub fn cell_origin(&self, cell: u32) -> [f32; 2] {
+        let ObsSpace::Grid { height, width, .. } = self.obs else {
+            return [0.0, 0.0];
+        };
+        let c = cell as usize;
+        let w = width.max(1);
+        [
+            unit_coordinate(c % w, width),
+            unit_coordinate(c / w, height),
+        ]
     }
 
     /// Width of one proposition's parameter slot: the largest arity.

@@ -17,6 +17,10 @@ use crate::config::{Method, NetConfig};
 pub struct TaskContext<'a> {
     pub sequence: &'a Sequence,
     pub props: &'a [Proposition],
+    /// The agent's cell, normalised ([`NetConfig::cell_origin`]), that the offsets of
+    /// [`NetConfig::relative_predicates`] are taken from; `None` gives them offset 0 (networks
+    /// without relative predicates ignore it).
+    pub origin: Option<[f32; 2]>,
 }
 
 /// Operator tokens of formula trees.
@@ -38,7 +42,8 @@ pub const NUM_OPS: usize = 6;
 pub struct PropGroup {
     /// Graph nodes holding these propositions.
     pub nodes: Vec<i64>,
-    /// Their parameters, `arity` per node.
+    /// Their parameter-embedding inputs, [`NetConfig::param_input_width`] per node: the
+    /// normalised parameters, then for a relative predicate their offsets from the agent.
     pub params: Vec<f32>,
 }
 
@@ -131,8 +136,10 @@ impl<'c> Builder<'c> {
 
     /// Builds (or reuses) the syntax tree of `f`; returns its root.
     fn tree(&mut self, f: &BoolFormula, ctx: &TaskContext<'_>, ctx_index: usize) -> i64 {
-        // Position tokens make a tree depend on the context; plain trees are shared.
-        let key_ctx = if self.config.method.uses_position_tokens() {
+        // Position tokens and offsets from the agent make a tree depend on the context; plain
+        // trees are shared.
+        let key_ctx = if self.config.method.uses_position_tokens() || self.config.embeds_relative()
+        {
             ctx_index
         } else {
             0
@@ -153,9 +160,18 @@ impl<'c> Builder<'c> {
                         let spec = &self.config.predicates[g];
                         let group = &mut self.out.groups[g];
                         group.nodes.push(id);
+                        let at = group.params.len();
                         for i in 0..spec.arity {
                             let v = p.params.get(i).copied().unwrap_or(0.0);
                             group.params.push(spec.normalise(i, v) as f32);
+                        }
+                        if self.config.is_relative(g) {
+                            let origin = ctx.origin.unwrap_or([0.0; 2]);
+                            for i in 0..spec.arity {
+                                let offset =
+                                    group.params[at + i] - origin.get(i).copied().unwrap_or(0.0);
+                                group.params.push(offset);
+                            }
                         }
                     }
                 } else {
@@ -387,10 +403,12 @@ mod tests {
             TaskContext {
                 sequence: &s1,
                 props: &props,
+                origin: None,
             },
             TaskContext {
                 sequence: &s2,
                 props: &props,
+                origin: None,
             },
         ];
         let e = encode(&config(Method::Plato), &ctxs);
@@ -425,6 +443,7 @@ mod tests {
         let ctxs = [TaskContext {
             sequence: &s,
             props: &props,
+            origin: None,
         }];
         let e = encode(&config(Method::DeepltlNaive), &ctxs);
         assert_eq!(e.num_sets, 2);

@@ -23,6 +23,9 @@ pub struct Choice {
     pub value: f32,
 }
 
+/// A context's sequence embedding and appended task parameters.
+type Embedded = (Vec<f32>, Vec<f32>);
+
 /// An inference copy of the network.
 pub struct InferencePolicy {
     pub net: NetConfig,
@@ -32,8 +35,11 @@ pub struct InferencePolicy {
     dense: Option<DensePolicy>,
     device: Device,
     version: u64,
-    /// Per context: the sequence embedding and the appended task parameters.
-    cache: FxHashMap<Context, (Vec<f32>, Vec<f32>)>,
+    /// Per context (and agent cell, for [`NetConfig::relative_predicates`]): the sequence
+    /// embedding and the appended task parameters.
+    cache: FxHashMap<Context, FxHashMap<Option<u32>, Embedded>>,
+    /// Entries in `cache`, over all contexts and cells.
+    cached: usize,
     /// Most contexts kept before the cache is cleared.
     cache_limit: usize,
 }
@@ -51,6 +57,7 @@ impl InferencePolicy {
             device,
             version: 0,
             cache: FxHashMap::default(),
+            cached: 0,
             cache_limit: 100_000,
         }
     }
@@ -70,6 +77,7 @@ impl InferencePolicy {
         self.version = weights::load(&mut self.model, bytes)?;
         self.dense = DensePolicy::from_model(&self.model);
         self.cache.clear();
+        self.cached = 0;
         Ok(self.version)
     }
 
@@ -88,26 +96,51 @@ impl InferencePolicy {
         Ok((0..n).map(|i| flat[i * d..(i + 1) * d].to_vec()).collect())
     }
 
-    /// Embeds the contexts not cached yet, in one batch.
-    fn ensure(&mut self, contexts: &[&Context]) {
+    /// Each sample's agent cell where embeddings depend on it
+    /// ([`NetConfig::relative_predicates`]), else `None`.
+    fn cells(&self, obs: &[f32], b: usize) -> Vec<Option<u32>> {
+        let len = self.net.obs.len();
+        (0..b)
+            .map(|i| {
+                obs.get(i * len..(i + 1) * len)
+                    .and_then(|row| self.net.agent_cell(row))
+            })
+            .collect()
+    }
+
+    fn cached(&self, c: &Context, cell: Option<u32>) -> Option<&Embedded> {
+        self.cache.get(c).and_then(|m| m.get(&cell))
+    }
+
+    /// Embeds the (context, cell) pairs not cached yet, in one batch.
+    fn ensure(&mut self, contexts: &[&Context], cells: &[Option<u32>]) {
         let _time = proto::profile::span(proto::profile::Phase::SequenceEmbedding);
-        let mut missing: Vec<&Context> = Vec::new();
-        for &c in contexts {
-            if !self.cache.contains_key(c) && !missing.contains(&c) {
-                missing.push(c);
+        let mut missing: Vec<(&Context, Option<u32>)> = Vec::new();
+        for (&c, &cell) in contexts.iter().zip(cells) {
+            if self.cached(c, cell).is_none() && !missing.contains(&(c, cell)) {
+                missing.push((c, cell));
             }
         }
         if missing.is_empty() {
             return;
         }
-        if self.cache.len() + missing.len() > self.cache_limit {
+        if self.cached + missing.len() > self.cache_limit {
+            // Cleared, the batch's cached pairs are missing too.
             self.cache.clear();
+            self.cached = 0;
+            missing.clear();
+            for (&c, &cell) in contexts.iter().zip(cells) {
+                if !missing.contains(&(c, cell)) {
+                    missing.push((c, cell));
+                }
+            }
         }
         let tcs: Vec<TaskContext<'_>> = missing
             .iter()
-            .map(|c| TaskContext {
+            .map(|&(c, cell)| TaskContext {
                 sequence: &c.sequence,
                 props: &c.props,
+                origin: cell.map(|cell| self.net.cell_origin(cell)),
             })
             .collect();
         let encoded = encode(&self.net, &tcs);
@@ -115,28 +148,34 @@ impl InferencePolicy {
         let emb = to_vec(self.model.embed_sequences(&enc));
         let d = self.net.sizes.gru;
         let w = self.net.task_params_len();
-        for (i, c) in missing.into_iter().enumerate() {
+        for (i, (c, cell)) in missing.into_iter().enumerate() {
             let params = if encoded.task_params.is_empty() {
                 Vec::new()
             } else {
                 encoded.task_params[i * w..(i + 1) * w].to_vec()
             };
             self.cache
-                .insert(c.clone(), (emb[i * d..(i + 1) * d].to_vec(), params));
+                .entry(c.clone())
+                .or_default()
+                .insert(cell, (emb[i * d..(i + 1) * d].to_vec(), params));
+            self.cached += 1;
         }
     }
 
     /// The batch's network outputs: distribution parameters and values.
     pub fn outputs(&mut self, obs: &[f32], contexts: &[&Context]) -> DenseOutput {
-        self.ensure(contexts);
+        let cells = self.cells(obs, contexts.len());
+        self.ensure(contexts, &cells);
         let _time = proto::profile::span(proto::profile::Phase::Inference);
         let b = contexts.len();
         let d = self.net.sizes.gru;
         let w = self.net.task_params_len();
         let mut seq = Vec::with_capacity(b * d);
         let mut params = Vec::with_capacity(b * w);
-        for c in contexts {
-            let (e, p) = &self.cache[*c];
+        for (&c, &cell) in contexts.iter().zip(&cells) {
+            let (e, p) = self
+                .cached(c, cell)
+                .expect("ensure embedded every (context, cell) of the batch");
             seq.extend_from_slice(e);
             params.extend_from_slice(p);
         }
@@ -293,5 +332,39 @@ mod tests {
             .proposition_embeddings(&[Proposition::instance("rad", vec![0.1, 0.2])])
             .unwrap_err();
         assert!(err.contains("takes 1"), "{err}");
+    }
+
+    /// A batch that overflows the cache clears it and embeds all of its contexts again, those
+    /// it had cached included, and answers as a policy whose cache never filled.
+    #[test]
+    fn a_full_cache_is_cleared_without_losing_the_batch() {
+        let net = crate::weights::tests::tiny(vec![PredicateSpec::new("pos", 3)]);
+        let contexts: Vec<Context> = (0..5)
+            .map(|i| {
+                let s = proto::Sequence::new(vec![proto::ReachAvoid {
+                    reach: proto::BoolFormula::Prop(Proposition::instance(
+                        "pos",
+                        vec![0.1 * i as f64, 0.0, 0.5],
+                    )),
+                    avoid: proto::BoolFormula::False,
+                }]);
+                Context {
+                    props: s.propositions(),
+                    sequence: s,
+                }
+            })
+            .collect();
+        let refs: Vec<&Context> = contexts.iter().collect();
+        let obs: Vec<f32> = (0..5 * 3).map(|i| i as f32 / 15.0).collect();
+        let mut roomy = InferencePolicy::new(net.clone(), 3);
+        let want = roomy.outputs(&obs, &refs).value;
+        let mut tight = InferencePolicy::new(net, 3);
+        tight.cache_limit = 4;
+        // Three cached, then a batch of all five: over the limit.
+        tight.outputs(&obs[..9], &refs[..3]);
+        assert_eq!(tight.cached, 3);
+        let got = tight.outputs(&obs, &refs).value;
+        assert_eq!(got, want);
+        assert_eq!(tight.cached, 5, "the batch's five, after the clear");
     }
 }

@@ -59,7 +59,7 @@ fn conv_out(len: usize, kernel: usize, stride: usize) -> usize {
 }
 
 /// Cell `i` of `n` mapped onto `[-1, 1]` (0 for a single cell).
-fn unit_coordinate(i: usize, n: usize) -> f32 {
+pub(crate) fn unit_coordinate(i: usize, n: usize) -> f32 {
     if n > 1 {
         2.0 * i as f32 / (n - 1) as f32 - 1.0
     } else {

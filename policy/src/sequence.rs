@@ -53,10 +53,11 @@ impl EncodedTensors {
         let group_params = e
             .groups
             .iter()
-            .zip(&config.predicates)
-            .map(|(g, p)| {
-                (!g.nodes.is_empty() && p.arity > 0)
-                    .then(|| floats(g.params.clone(), [g.nodes.len(), p.arity], device))
+            .enumerate()
+            .map(|(i, g)| {
+                let width = config.param_input_width(i);
+                (!g.nodes.is_empty() && width > 0)
+                    .then(|| floats(g.params.clone(), [g.nodes.len(), width], device))
             })
             .collect();
         let edges = (!e.edge_src.is_empty()).then(|| {
@@ -130,10 +131,15 @@ impl SequenceModule {
         let (predicate_tokens, param_embeddings, fusions) = if plato {
             (
                 Some(embed(config.predicates.len().max(1), s.predicate_token)),
-                config
-                    .predicates
-                    .iter()
-                    .map(|p| linear(p.arity.max(1), s.param_embedding, gain, device))
+                (0..config.predicates.len())
+                    .map(|g| {
+                        linear(
+                            config.param_input_width(g).max(1),
+                            s.param_embedding,
+                            gain,
+                            device,
+                        )
+                    })
                     .collect(),
                 config
                     .predicates
@@ -191,7 +197,7 @@ impl SequenceModule {
 
     /// The embedding each proposition enters the formula graph with, `[props, proposition]`:
     /// PlatoLTL's `fusion_f(token(f) ‖ param_f(x))` (parameters normalised as the encoder
-    /// does); LTL-GNN's and DeepLTL's vocabulary token (the out-of-vocabulary one for a
+    /// does; a relative predicate's as seen from its own cell, offset 0); LTL-GNN's and DeepLTL's vocabulary token (the out-of-vocabulary one for a
     /// proposition outside the training set). Position tokens (the naive baselines, SIAMS)
     /// stand for places in a task, not propositions: an error.
     pub fn proposition_embeddings(
@@ -250,6 +256,10 @@ impl SequenceModule {
                 groups[g]
                     .1
                     .extend((0..spec.arity).map(|j| spec.normalise(j, p.params[j]) as f32));
+                if config.is_relative(g) {
+                    // Seen from the cell itself: offset 0.
+                    groups[g].1.extend(std::iter::repeat_n(0.0, spec.arity));
+                }
             }
         }
         let mut parts = Vec::new();
@@ -260,7 +270,7 @@ impl SequenceModule {
             if n == 0 {
                 continue;
             }
-            let width = config.predicates[g].arity.max(1);
+            let width = config.param_input_width(g).max(1);
             let pe = self.param_embeddings[g].forward(floats(params, [n, width], device));
             let tok = pred.val().select(0, ints(vec![g as i64; n], device));
             parts.push(relu(self.fusions[g].forward(Tensor::cat(vec![tok, pe], 1))));

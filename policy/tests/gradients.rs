@@ -205,10 +205,12 @@ fn check_seeded(cfg: &NetConfig, seed: u64, prefixes: &[&'static str]) {
         TaskContext {
             sequence: &s1,
             props: &props,
+            origin: None,
         },
         TaskContext {
             sequence: &s2,
             props: &props,
+            origin: None,
         },
     ];
     let enc = EncodedTensors::new(cfg, &encode(cfg, &contexts), &dev);
