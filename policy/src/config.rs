@@ -513,6 +513,9 @@ impl NetConfig {
             return None;
         }
         let plane = &obs_row[..(height * width).min(obs_row.len())];
+        if plane.is_empty() {
+            return None;
+        }
         let mut best = 0usize;
         for (i, &v) in plane.iter().enumerate() {
             if v > plane[best] {

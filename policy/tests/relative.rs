@@ -84,6 +84,7 @@ fn agent_cell_and_its_origin_match_the_loc_normalisation() {
             );
         }
     }
+    assert_eq!(net.agent_cell(&[]), None, "an empty row names no cell");
     let plain = NetConfig {
         relative_predicates: Vec::new(),
         ..net
