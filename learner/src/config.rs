@@ -478,6 +478,15 @@ mod tests {
         ramp.mean_head = MeanHead::Tanh;
         ramp.curriculum = None;
         assert_eq!(ramp, read("rgb_zone-cpu-stable.toml"));
+        // Its linear-mean config is the stable config with the linear mean alone.
+        let mut linear = read("rgb_zone-cpu-stable-linear.toml");
+        assert_eq!(linear.mean_head, MeanHead::Linear);
+        linear.mean_head = MeanHead::Tanh;
+        assert_eq!(
+            linear,
+            read("rgb_zone-cpu-stable.toml"),
+            "rgb_zone-cpu-stable-linear.toml"
+        );
         // FalloutWorld's coordinates config is its CPU profile with the changes its header names.
         let mut coords = read("fallout-cpu-coords.toml");
         let small = read("fallout-cpu-small.toml");
