@@ -15,6 +15,8 @@
 //! - [`evaluate`]: policies on LTL specifications, re-planning on LDBA state changes;
 //! - [`feasibility`]: whether a FalloutWorld episode's specification can be met at all, and
 //!   in how few steps (the exact ceiling of an evaluation);
+//! - [`pursuit`]: a controller that sees RGBZoneEnv's layout and drives to each next zone,
+//!   the yardstick for learnt policies' episode lengths;
 //! - [`random_episodes`]: random-policy episodes as JSON lines (the `rollout` command) and
 //!   the `--task` syntax;
 //! - [`service`]: the actor over zenoh: weights in, trajectories out;
@@ -32,6 +34,7 @@ pub mod env;
 pub mod evaluate;
 pub mod feasibility;
 pub mod propsets;
+pub mod pursuit;
 pub mod random_episodes;
 pub mod render;
 pub mod service;

@@ -184,6 +184,20 @@ enum Command {
         #[arg(long)]
         env: Option<EnvKind>,
     },
+    /// RGBZoneEnv: the pursuit controller (it sees the layout and drives to the nearest zone
+    /// of each next reach) on evaluation templates: the yardstick for episode lengths.
+    Pursue {
+        /// Templates: names (`ra1,phi7`) or a kind (`finite`, `reach_avoid`).
+        #[arg(long, default_value = "reach_avoid")]
+        specs: String,
+        #[arg(long, default_value_t = 512)]
+        episodes: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Proposition set: train, unseen or continuous.
+        #[arg(long, default_value = "train")]
+        props: PropSetKind,
+    },
     /// Instantiate an evaluation template on random resets and print the bound formulae.
     Bind {
         #[arg(long)]
@@ -387,6 +401,60 @@ fn run(cli: Cli) -> Result<(), String> {
                 "{}",
                 CurriculumConfig::to_toml(&all).map_err(|e| e.to_string())?
             );
+            Ok(())
+        }
+        Command::Pursue {
+            specs,
+            episodes,
+            seed,
+            props,
+        } => {
+            let chosen: Vec<&actor::tasks::templates::Template> =
+                actor::tasks::templates::templates_for(EnvKind::RgbZone)
+                    .filter(|t| {
+                        specs.split(',').any(|s| {
+                            let s = s.trim();
+                            let kind = match t.kind {
+                                actor::tasks::templates::SpecKind::ReachAvoid => "reach_avoid",
+                                actor::tasks::templates::SpecKind::Finite => "finite",
+                                actor::tasks::templates::SpecKind::Infinite => "infinite",
+                            };
+                            t.name == s || kind == s
+                        })
+                    })
+                    .collect();
+            if chosen.is_empty() {
+                return Err(format!(
+                    "--specs '{specs}' names no RGBZoneEnv template (names such as ra1,phi7, \
+                     or finite, infinite, reach_avoid)"
+                ));
+            }
+            let mut cfg = EnvConfig::new(EnvKind::RgbZone);
+            cfg.props.kind = props;
+            // Written, not printed: a closed pipe (`| head`) ends the command with an error
+            // instead of a panic.
+            use std::io::Write;
+            let mut out = std::io::stdout().lock();
+            let mut table = String::from(
+                "| spec | episodes | success | steps on success | violations |\n|---|---|---|---|---|\n",
+            );
+            for t in chosen {
+                let r =
+                    actor::pursuit::pursue(t, &cfg, episodes, seed).map_err(|e| e.to_string())?;
+                table += &format!(
+                    "| {} | {} | {:.3} | {} | {:.3} |\n",
+                    r.name,
+                    r.episodes,
+                    r.success_rate,
+                    r.mean_steps_success
+                        .map_or_else(|| "—".to_string(), |s| format!("{s:.1}")),
+                    r.violations as f64 / r.episodes.max(1) as f64
+                );
+                out.write_all(table.as_bytes())
+                    .and_then(|()| out.flush())
+                    .map_err(|e| format!("writing the table: {e}"))?;
+                table.clear();
+            }
             Ok(())
         }
         Command::Bind {

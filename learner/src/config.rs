@@ -487,6 +487,24 @@ mod tests {
             read("rgb_zone-cpu-stable.toml"),
             "rgb_zone-cpu-stable-linear.toml"
         );
+        // Its wide config is the linear-mean config with wider networks alone.
+        let mut wide = read("rgb_zone-cpu-stable-linear-wide.toml");
+        let sizes = wide.sizes(EnvKind::RgbZone).expect("valid sizes");
+        assert_eq!(
+            (
+                sizes.lidar_channels,
+                sizes.lidar_proprio,
+                sizes.lidar_out,
+                sizes.actor_critic
+            ),
+            (vec![32, 64], 64, 256, vec![256, 256])
+        );
+        wide.sizes = read("rgb_zone-cpu-stable-linear.toml").sizes;
+        assert_eq!(
+            wide,
+            read("rgb_zone-cpu-stable-linear.toml"),
+            "rgb_zone-cpu-stable-linear-wide.toml"
+        );
         // FalloutWorld's coordinates config is its CPU profile with the changes its header names.
         let mut coords = read("fallout-cpu-coords.toml");
         let small = read("fallout-cpu-small.toml");

@@ -119,7 +119,7 @@ pub fn table(results: &[SpecResult], kind: SpecKind) -> String {
         SpecKind::Infinite => {
             let _ = writeln!(
                 s,
-                "| spec | episodes | accepting visits (mean) | episodes with a visit | violations |"
+                "| spec | episodes | accepting visits (mean) | episodes with a visit and no violation | violations |"
             );
             let _ = writeln!(s, "|---|---|---|---|---|");
             for r in results {

@@ -497,7 +497,10 @@ pub fn markdown(report: &Report) -> String {
         .flat_map(|g| &g.specs)
         .any(|r| r.success_on_feasible.is_some());
     let blocks: Vec<&str> = if infinite {
-        vec!["accepting visits (↑)", "episodes with a visit, %"]
+        vec![
+            "accepting visits (↑)",
+            "episodes with a visit and no violation, %",
+        ]
     } else if feasibility {
         vec![
             "success, % (↑)",
