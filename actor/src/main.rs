@@ -409,25 +409,35 @@ fn run(cli: Cli) -> Result<(), String> {
             seed,
             props,
         } => {
-            let chosen: Vec<&actor::tasks::templates::Template> =
-                actor::tasks::templates::templates_for(EnvKind::RgbZone)
-                    .filter(|t| {
-                        specs.split(',').any(|s| {
-                            let s = s.trim();
-                            let kind = match t.kind {
-                                actor::tasks::templates::SpecKind::ReachAvoid => "reach_avoid",
-                                actor::tasks::templates::SpecKind::Finite => "finite",
-                                actor::tasks::templates::SpecKind::Infinite => "infinite",
-                            };
-                            t.name == s || kind == s
-                        })
-                    })
+            use actor::tasks::templates::{SpecKind, Template, templates_for};
+            let kind_name = |k: SpecKind| match k {
+                SpecKind::ReachAvoid => "reach_avoid",
+                SpecKind::Finite => "finite",
+                SpecKind::Infinite => "infinite",
+            };
+            let mut chosen: Vec<&Template> = Vec::new();
+            for s in specs.split(',').map(str::trim) {
+                let named: Vec<&Template> = templates_for(EnvKind::RgbZone)
+                    .filter(|t| t.name == s || kind_name(t.kind) == s)
                     .collect();
-            if chosen.is_empty() {
-                return Err(format!(
-                    "--specs '{specs}' names no RGBZoneEnv template (names such as ra1,phi7, \
-                     or finite, infinite, reach_avoid)"
-                ));
+                if named.is_empty() {
+                    return Err(format!(
+                        "--specs: '{s}' is no RGBZoneEnv template (names such as ra1 or phi7, \
+                         or a kind: finite, reach_avoid)"
+                    ));
+                }
+                if let Some(t) = named.iter().find(|t| t.kind == SpecKind::Infinite) {
+                    return Err(format!(
+                        "--specs: {} is an infinite specification; the pursuit controller takes \
+                         no ε-actions and meets finite ones only",
+                        t.name
+                    ));
+                }
+                for t in named {
+                    if !chosen.contains(&t) {
+                        chosen.push(t);
+                    }
+                }
             }
             let mut cfg = EnvConfig::new(EnvKind::RgbZone);
             cfg.props.kind = props;

@@ -17,7 +17,7 @@ use serde::Serialize;
 use crate::env::rgb_zone::{RgbZoneEnv, ZONES};
 use crate::env::{AnyEnv, Env, EnvConfig, EnvKind, EnvRng, Probe};
 use crate::evaluate::{Candidate, local_candidates};
-use crate::tasks::templates::Template;
+use crate::tasks::templates::{SpecKind, Template};
 use crate::tasks::{LtlTask, Status, Task};
 use crate::vec_env::step_slot;
 
@@ -47,6 +47,10 @@ pub enum PursuitError {
     WrongEnv(EnvKind),
     #[error("template {name} is for {env}, not RGBZoneEnv")]
     WrongTemplate { name: String, env: EnvKind },
+    #[error(
+        "template {0} is infinite; the pursuit controller takes no ε-actions and meets finite specifications only"
+    )]
+    Infinite(String),
 }
 
 /// The zones (bit mask) inside which `p` holds.
@@ -161,6 +165,9 @@ pub fn pursue(
             name: template.name.clone(),
             env: template.env,
         });
+    }
+    if template.kind == SpecKind::Infinite {
+        return Err(PursuitError::Infinite(template.name.clone()));
     }
     let mut env_rng = EnvRng::seed_from_u64(seed ^ 0xe7a1);
     let max_steps = env_cfg.episode_steps();
@@ -321,6 +328,15 @@ mod tests {
         assert!(matches!(
             pursue(template_named("ra1"), &cfg, 1, 0),
             Err(PursuitError::WrongEnv(EnvKind::Xyz))
+        ));
+        let rgb = EnvConfig::new(EnvKind::RgbZone);
+        assert!(matches!(
+            pursue(template_named("psi1"), &rgb, 1, 0),
+            Err(PursuitError::Infinite(_))
+        ));
+        assert!(matches!(
+            pursue(template_named("phi9"), &rgb, 1, 0),
+            Err(PursuitError::WrongTemplate { .. })
         ));
     }
 }
