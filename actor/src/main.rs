@@ -410,15 +410,10 @@ fn run(cli: Cli) -> Result<(), String> {
             props,
         } => {
             use actor::tasks::templates::{SpecKind, Template, templates_for};
-            let kind_name = |k: SpecKind| match k {
-                SpecKind::ReachAvoid => "reach_avoid",
-                SpecKind::Finite => "finite",
-                SpecKind::Infinite => "infinite",
-            };
             let mut chosen: Vec<&Template> = Vec::new();
             for s in specs.split(',').map(str::trim) {
                 let named: Vec<&Template> = templates_for(EnvKind::RgbZone)
-                    .filter(|t| t.name == s || kind_name(t.kind) == s)
+                    .filter(|t| t.name == s || t.kind.name() == s)
                     .collect();
                 if named.is_empty() {
                     return Err(format!(

@@ -82,11 +82,7 @@ pub fn eval_file_name(kind: &str, which: &Which) -> String {
 
 /// The name of a specification kind in file names and on the command line.
 pub fn kind_name(k: SpecKind) -> &'static str {
-    match k {
-        SpecKind::ReachAvoid => "reach_avoid",
-        SpecKind::Finite => "finite",
-        SpecKind::Infinite => "infinite",
-    }
+    k.name()
 }
 
 /// One column of a report: runs of one method (its seeds) and which of their evaluations.

@@ -47,6 +47,17 @@ pub enum SpecKind {
     Infinite,
 }
 
+impl SpecKind {
+    /// The kind's name in file names and on the command line (its serde name).
+    pub fn name(self) -> &'static str {
+        match self {
+            SpecKind::ReachAvoid => "reach_avoid",
+            SpecKind::Finite => "finite",
+            SpecKind::Infinite => "infinite",
+        }
+    }
+}
+
 /// One template.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Template {
